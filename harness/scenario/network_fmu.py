@@ -12,6 +12,7 @@ import os
 import shutil
 from pathlib import Path
 
+from harness.cbuild import cache_folder
 from harness.errors import UserError
 from harness.scenario import reference as ref
 
@@ -20,10 +21,6 @@ MODEL = "GridSync.CollectorNetwork"
 
 class NetworkExportError(UserError):
     """The collector-network FMU for this N cannot be made."""
-
-
-def cache_folder() -> Path:
-    return Path(os.environ.get("GRIDSYNC_CACHE") or Path.home() / ".cache" / "gridsync")
 
 
 def sources_hash(folder: Path) -> str:
