@@ -11,8 +11,8 @@ from harness.errors import UserError
 COMMANDS = {
     "export": ("harness.export.cli", "Export a Modelica model to an FMI 2.0 co-simulation FMU"),
     "info": ("harness.export.info", "Show an FMU's variables, dependencies and capabilities"),
-    "run": ("harness.master.cli", "Run a scenario TOML file"),
-    "check": ("harness.master.check", "Check whether an FMU fits a GridSync role"),
+    "run": ("harness.app.run", "Run a scenario TOML file"),
+    "check": ("harness.app.check", "Check whether an FMU fits a GridSync role"),
     "report": ("harness.analysis.report", "Write a Markdown report from result folders"),
     "baseline": ("harness.baseline", "Update or compare the golden baselines of the scenarios"),
 }

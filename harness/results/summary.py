@@ -6,8 +6,6 @@ import json
 import math
 from pathlib import Path
 
-import pandas as pd
-
 SUMMARY = "summary.json"
 
 
@@ -27,15 +25,6 @@ def _plain(x):
     if hasattr(x, "item") and callable(x.item):          # numpy scalars
         return _plain(x.item())
     return x
-
-
-def verdicts(results: pd.DataFrame, power, converters) -> dict:
-    """The analysis verdicts per converter; {} for a generic system without a power system."""
-    if power is None:
-        return {}
-    from harness.analysis.verdicts import assess
-
-    return assess(results, power, list(converters))
 
 
 def write_summary(folder: Path, **content) -> Path:

@@ -2,7 +2,7 @@
 import io
 import sys
 
-from harness.master.cli import _progress
+from harness.app.run import _progress
 from harness.master.system import Options
 
 

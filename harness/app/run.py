@@ -74,10 +74,10 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
     """Compile, check, run, write results, figures and the summary of one case."""
     import pandas as pd
 
-    from harness.analysis.verdicts import describe
+    from harness.analysis.verdicts import assess, describe
     from harness.master.engine import Master
     from harness.results.figures import figures
-    from harness.results.summary import verdicts, write_summary
+    from harness.results.summary import write_summary
     from harness.results.writer import CsvRecorder
     from harness.scenario.powersystem import compile_scenario
     from harness.scenario.verify import check_system
@@ -127,7 +127,8 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
     if compiled.power is not None and compiled.power.grid.fault is not None:
         fault = (compiled.power.grid.fault.start, compiled.power.grid.fault.clear)
     files = figures(df, compiled.converters, out / "figures", title, fault)
-    verdict = verdicts(df, compiled.power, compiled.converters)
+    verdict = ({} if compiled.power is None else
+               assess(df, compiled.power, list(compiled.converters)))
     timings["post_s"] = time.perf_counter() - t2
     timings["total_s"] = time.perf_counter() - t0
     summary = dict(status="ok", **base, timings=timings, rows=recorder.rows,
