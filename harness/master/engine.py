@@ -57,6 +57,7 @@ from harness.master.derivatives import bind_derivative_pass, iterate_derivatives
 from harness.master.errors import MasterError
 from harness.master.events import SAME_POINT, build_events
 from harness.master.graph import Loop
+from harness.master.health import check_finite
 from harness.master.initialization import (STEADY_STATE_TOLERANCE, instantiate, solve_steady_state,
                                            start_time)
 from harness.master.ports import Port, Unit, open_units, resolve_links, resolve_port, split_name
@@ -95,6 +96,11 @@ class Master:
             self.values = np.zeros(max(1, rec.n_values))   # [graph outputs | recording-only]
             self.dvalues = np.zeros(max(1, self._schedule.n_out))  # derivatives of the outputs
             self.in_vals = np.zeros(max(1, self._schedule.n_in))   # inputs copied before a set
+            # what the health check scans at every point: the outputs the schedule reads
+            self._read = self.values[:self._schedule.n_out]
+            self._read_labels = [""] * self._schedule.n_out
+            for n, i in self._schedule.out_index.items():
+                self._read_labels[i] = self._schedule.node_port[n].label
             self.din_vals = np.zeros(max(1, self._schedule.n_in))  # the same for derivatives
         except BaseException:
             self.close()
@@ -153,8 +159,10 @@ class Master:
             self.notes += dp.notes
 
     # ======================================================================== hot paths
-    def _resolve(self, iterate_loops: bool | None = None) -> None:
-        """Resolve the current communication point in dependency order."""
+    def _resolve(self, iterate_loops: bool | None = None, hold_delayed: bool = False) -> None:
+        """Resolve the current communication point in dependency order; with `hold_delayed`,
+        delayed loop connections keep the inputs the last resolution gave them (resolving the
+        same point again must not advance a one-step delay)."""
         if self._plain is not None:
             run_actions(self._plain, self.values)
             return
@@ -164,7 +172,8 @@ class Master:
             if loop is None:
                 run_actions(body, vals)
             elif not iterating:
-                run_actions(torn, vals)
+                if not hold_delayed:
+                    run_actions(torn, vals)
                 run_actions(body, vals)
             else:
                 iterate(loop, torn, body, vals, o.loop_tolerance, o.loop_max_iterations, self.time)
@@ -209,6 +218,10 @@ class Master:
                     f"{k} = {v:.12g}" for k, v in self.steady_state.items()))
         for u in units:
             u.instance.exit_initialization_mode()
+        # an FMU may compute its outputs only now (pythonfmu does): what the first point and the
+        # first step use must be resolved again
+        self._resolve(hold_delayed=True)
+        check_finite(self._read, self._read_labels, self.time)
         self._k = 0                   # index on the step grid from self._grid_t0
         self._grid_t0 = self._t0
         self._event_i = 0
@@ -288,6 +301,7 @@ class Master:
                     self._resolve_derivatives()
         except FmuCallError as exc:
             raise exc.at_time(t_next) from None
+        check_finite(self._read, self._read_labels, t_next)
         return t_next
 
     def read(self, name: str) -> float:
@@ -328,7 +342,14 @@ class Master:
         interval = o.output_interval
         eps = SAME_POINT * o.step
         write, fill = recorder.write, self._fill_row
-        write(self.time, fill())
+        names = self.names
+
+        def checked_row(t):
+            row = fill()
+            check_finite(row, names, t)
+            return row
+
+        write(self.time, checked_row(self.time))
         j = 1
         next_out = o.start + interval if interval is not None else -math.inf
         report_every = (o.stop - o.start) / 200.0
@@ -338,7 +359,7 @@ class Master:
         while self.time < stop:
             t = step()
             if t >= next_out - eps:
-                write(t, fill())
+                write(t, checked_row(t))
                 if interval is not None:
                     j = int((t - o.start) / interval + SAME_POINT) + 1
                     next_out = o.start + j * interval
