@@ -10,7 +10,10 @@ end; `run` when the scenario has no fault) the verdict is one of
 - `loss of synchronism`: the PLL is still slipping at the end of the window: a sustained
   frequency deviation of one sign that has run the angle by at least half a cycle (or a full
   cycle in any case) without turning back;
-- `not converged`: none of these (still oscillating, or the window is too short to tell).
+- `not converged`: none of these (still oscillating, or the window is too short to tell);
+- `numerically unstable`: the PLL frequency deviation exceeded what the communication step can
+  resolve (`unresolved_frequency`); the run's trajectories from then on say nothing about the
+  physics, so no other verdict is given for the windows that reach that time.
 
 Slips are counted from the unwrapped PLL angle relative to the grid source angle (its phase jump
 and frequency offset included), so a PLL that slips and then locks at a new angle is counted.
@@ -30,6 +33,7 @@ SYNCHRONIZED = "synchronized"
 LOSS_OF_SYNCHRONISM = "loss of synchronism"
 STATIC_ERROR = "static error"
 NOT_CONVERGED = "not converged"
+NUMERICALLY_UNSTABLE = "numerically unstable"
 
 #: s, length of the end part of a window over which lock is judged (at most half the window):
 #: long against the sample time and against one period of the slowest locked PLL oscillation
@@ -154,6 +158,34 @@ def classify(t: np.ndarray, rel_angle: np.ndarray, f_dev: np.ndarray, u_pll: np.
             "final_freq_dev_hz": _json(f_dev[-1])}
 
 
+def unresolved_frequency(t: np.ndarray, f_dev: np.ndarray, step: float) -> dict | None:
+    """The first time |f_pll - f_grid| exceeds 1/(2 step), or None.
+
+    The converter exchanges its terminal voltage and current with the rest of the system once per
+    communication step `step`, and its own RK4 substeps are no longer than that. A PLL frame that
+    deviates from the grid by |f| advances 2 pi |f| step against it per step; beyond pi (|f| >
+    1/(2 step)) consecutive points cannot tell that rotation from one the other way, or from a
+    slower one (aliasing, as past the Nyquist frequency): the frequency, the slips and the angle
+    are artefacts of the step, not physics. A slipping PLL in these studies deviates by a few Hz
+    to a few hundred; 1/(2 step) is 10 kHz at the default 50 us.
+    """
+    bound = 1.0 / (2.0 * step)
+    over = np.flatnonzero(np.abs(f_dev) > bound)
+    if not len(over):
+        return None
+    i = int(over[0])
+    peak = float(np.max(np.abs(f_dev[np.isfinite(f_dev)])))
+    return {"time_s": float(t[i]), "freq_dev_hz": float(f_dev[i]), "peak_freq_dev_hz": peak,
+            "bound_hz": bound,
+            "reason": (f"|f_pll - f_grid| = {abs(float(f_dev[i])):.4g} Hz at t = {float(t[i]):.6g} s "
+                       f"(peak {peak:.4g} Hz) exceeds 1/(2 step) = {bound:.4g} Hz: the PLL frame "
+                       "turns by more than pi per communication step, which the step cannot "
+                       "resolve"),
+            "advice": (f"rerun with a smaller simulation.step (now {step:g} s) or a smaller "
+                       "maxInternalStep of the converter FMU; if that does not help, the "
+                       "converter's controller (e.g. its PLL gains) is unstable at this step")}
+
+
 def relative_angle(t: np.ndarray, delta: np.ndarray | None, f_dev: np.ndarray,
                    system: PowerSystem) -> np.ndarray:
     """Unwrapped PLL angle minus the grid angle; from f_pll when delta is not recorded."""
@@ -167,13 +199,16 @@ def relative_angle(t: np.ndarray, delta: np.ndarray | None, f_dev: np.ndarray,
 
 
 def assess(results: pd.DataFrame, system: PowerSystem, converters: list[str],
-           strict: bool = False) -> dict:
+           strict: bool = False, step: float | None = None) -> dict:
     """Verdicts per converter and window, plus the FFC estimate against the theory.
 
     Returns `{name: {"fault": {...}, "post_fault": {...}, "a_theory": ..., "a_hat": ...,
     "a_rel_error": ...}}` (JSON-serializable; see `classify` for a window's keys). The monitors
     are optional in the converter contract: a converter whose results lack `f_pll` or `u_q`
     gets `{"assessed": False, "reason": ...}` (with `strict`, a `ResultsError` instead).
+    With the communication `step`, a converter whose frequency the step cannot resolve gets
+    `"numerically_unstable"` and the verdict `numerically unstable` in every window that reaches
+    that time (see `unresolved_frequency`).
     """
     if "time" not in results.columns:
         raise ResultsError("results: no 'time' column")
@@ -208,6 +243,15 @@ def assess(results: pd.DataFrame, system: PowerSystem, converters: list[str],
         for wname, (t0, t1) in windows(system, t).items():
             m = (t >= t0) & (t < t1)
             entry[wname] = classify(t[m], rel[m], f_dev[m], u_pll[m], u_q[m])
+        unstable = None if step is None else unresolved_frequency(t, f_dev, step)
+        if unstable is not None:
+            entry["numerically_unstable"] = unstable
+            for wname, (t0, t1) in windows(system, t).items():
+                if t1 > unstable["time_s"]:
+                    entry[wname] = {"verdict": NUMERICALLY_UNSTABLE, "reason": unstable["reason"],
+                                    "advice": unstable["advice"], "slips": None,
+                                    "peak_freq_dev_hz": _json(unstable["peak_freq_dev_hz"]),
+                                    "resync_time_s": None, "final_u_q": None}
         if a_theory is not None:
             entry["a_theory"] = _json(a_theory[k])
             entry["equilibrium_exists"] = bool(abs(a_theory[k]) < system.grid.fault.residual)
@@ -245,9 +289,14 @@ def describe(verdicts: dict) -> list[str]:
                 details.append(f"locked {w['resync_time_s']:.3f} s into the window")
             if w["verdict"] == STATIC_ERROR and w.get("final_u_q") is not None:
                 details.append(f"u_q = {w['final_u_q']:+.3f} p.u.")
+            if w["verdict"] == NUMERICALLY_UNSTABLE:
+                details.append(f"peak {w['peak_freq_dev_hz']:.3g} Hz off the grid")
             parts.append(text + (f" ({', '.join(details)})" if details else ""))
         if entry.get("a_rel_error") is not None:
             parts.append(f"FFC estimate {entry['a_hat']:+.4f} p.u. vs theory {entry['a_theory']:+.4f} "
                          f"({100 * entry['a_rel_error']:.1f} %)")
         lines.append(f"{name}: " + "; ".join(parts))
+        if entry.get("numerically_unstable"):
+            lines.append(f"  {entry['numerically_unstable']['reason']}; "
+                         f"{entry['numerically_unstable']['advice']}")
     return lines

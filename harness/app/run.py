@@ -128,7 +128,8 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
         fault = (compiled.power.grid.fault.start, compiled.power.grid.fault.clear)
     files = figures(df, compiled.converters, out / "figures", title, fault)
     verdict = ({} if compiled.power is None else
-               assess(df, compiled.power, list(compiled.converters)))
+               assess(df, compiled.power, list(compiled.converters),
+                      step=compiled.system.options.step))
     timings["post_s"] = time.perf_counter() - t2
     timings["total_s"] = time.perf_counter() - t0
     summary = dict(status="ok", **base, timings=timings, rows=recorder.rows,
