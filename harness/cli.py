@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from harness.errors import UserError
@@ -43,6 +44,25 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"cosim {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader went away (`cosim info X.fmu | head`): nothing more to say to it, and the
+        # interpreter's final flush must not fail on the closed pipe either
+        _silence_stdout()
+        return 141                                       # 128 + SIGPIPE, as a shell reports it
+    except OSError as exc:                               # a path that cannot be read or written
+        name = exc.filename if exc.filename is not None else ""
+        print(f"cosim {args.command}: error: {name}{': ' if name else ''}"
+              f"{exc.strerror or exc}", file=sys.stderr)
+        return 2
+
+
+def _silence_stdout() -> None:
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):
+        pass
 
 
 if __name__ == "__main__":

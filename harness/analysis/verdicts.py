@@ -120,7 +120,9 @@ def classify(t: np.ndarray, rel_angle: np.ndarray, f_dev: np.ndarray, u_pll: np.
         return {"verdict": NOT_CONVERGED, "reason": f"only {len(t)} rows in the window",
                 "slips": 0, "peak_freq_dev_hz": None, "resync_time_s": None, "final_u_q": None}
     span = float(t[-1] - t[0])
-    tail = t >= t[-1] - min(TAIL_S, 0.5 * span)
+    # at least the last two rows: a window shorter than two assessment tails still has a tail
+    tail = t >= min(t[-1] - min(TAIL_S, 0.5 * span), t[-2])
+    over = _tail_text(t, tail, span)
     slips = int(math.floor((rel_angle.max() - rel_angle.min()) / (2 * math.pi)))
     tail_dev = f_dev[tail]
     tail_angle = rel_angle[tail]
@@ -137,7 +139,7 @@ def classify(t: np.ndarray, rel_angle: np.ndarray, f_dev: np.ndarray, u_pll: np.
     if locked:
         aligned = abs(u_pll[-1]) < UQ_ALIGNED
         verdict = SYNCHRONIZED if aligned else STATIC_ERROR
-        reason = (f"frequency within {F_LOCK_HZ} Hz over the last {t[-1] - t[tail][0]:.3g} s; "
+        reason = (f"frequency within {F_LOCK_HZ} Hz {over}; "
                   f"PLL input {u_pll[-1]:+.4f} p.u. ({'<' if aligned else '>='} {UQ_ALIGNED})")
     elif sustained or tail_move >= 2 * math.pi:
         verdict = LOSS_OF_SYNCHRONISM
@@ -146,7 +148,7 @@ def classify(t: np.ndarray, rel_angle: np.ndarray, f_dev: np.ndarray, u_pll: np.
     else:
         verdict = NOT_CONVERGED
         reason = (f"neither locked nor slipping at the end: |f_pll - f_grid| up to "
-                  f"{np.max(np.abs(tail_dev)):.3g} Hz over the last {t[-1] - t[tail][0]:.3g} s")
+                  f"{np.max(np.abs(tail_dev)):.3g} Hz {over}")
     resync = None
     if verdict in (SYNCHRONIZED, STATIC_ERROR):
         outside = np.nonzero(np.abs(f_dev) >= F_LOCK_HZ)[0]
@@ -184,6 +186,16 @@ def unresolved_frequency(t: np.ndarray, f_dev: np.ndarray, step: float) -> dict 
             "advice": (f"rerun with a smaller simulation.step (now {step:g} s) or a smaller "
                        "maxInternalStep of the converter FMU; if that does not help, the "
                        "converter's controller (e.g. its PLL gains) is unstable at this step")}
+
+
+def _tail_text(t: np.ndarray, tail: np.ndarray, span: float) -> str:
+    """'over the last 0.1 s', saying so when the window was too short for a full tail."""
+    length = float(t[-1] - t[tail][0])
+    text = f"over the last {length:.3g} s"
+    if length < TAIL_S * (1 - 1e-9):
+        text += (f" (the window is only {span:.3g} s long; {TAIL_S:g} s are judged when there "
+                 "are at least twice that)")
+    return text
 
 
 def relative_angle(t: np.ndarray, delta: np.ndarray | None, f_dev: np.ndarray,

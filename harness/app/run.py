@@ -78,7 +78,7 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
     from harness.master.engine import Master
     from harness.results.figures import figures
     from harness.results.summary import write_summary
-    from harness.results.writer import CsvRecorder
+    from harness.results.writer import CSV, CsvRecorder
     from harness.scenario.powersystem import compile_scenario
     from harness.scenario.verify import check_system
 
@@ -90,7 +90,17 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
     timings["compile_s"] = time.perf_counter() - t0
     sc = loaded.model
     title = sc.scenario.name or loaded.path.stem
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe, existed = out / CSV, (out / CSV).exists()
+        with open(probe, "a", encoding="utf-8"):          # writable, before anything runs
+            pass
+        if not existed:
+            probe.unlink()
+    except OSError as exc:
+        raise RunError(f"{loaded.path}: cannot write the results into {out}: "
+                       f"{exc.strerror or exc}" + (f" ({exc.filename})" if exc.filename else "")
+                       ) from None
     recorder = CsvRecorder(out)
     progress = _progress(compiled.system.options, label or title, quiet)
     base = dict(scenario=loaded.path, name=title, description=sc.scenario.description,
@@ -106,15 +116,19 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
         timings["run_s"] = time.perf_counter() - t1
         kept = (f"; the {recorder.rows} rows up to t = {recorder.last_time:.6g} s are in "
                 f"{recorder.path}") if recorder.rows else f"; no rows were recorded ({out})"
-        write_summary(out, status="failed", error=str(exc), **base, timings=timings,
-                      rows=recorder.rows, final_values=recorder.final_values)
+        try:
+            write_summary(out, status="failed", error=str(exc), **base, timings=timings,
+                          rows=recorder.rows, final_values=recorder.final_values)
+        except OSError:
+            pass                     # the error that brought us here is the one to report
         raise RunError(f"{loaded.path}: run failed: {exc}{kept}") from exc
     except KeyboardInterrupt:
         recorder.close()
         timings["run_s"] = time.perf_counter() - t1
-        write_summary(out, status="interrupted", **base, timings=timings, rows=recorder.rows,
+        rows = _rows_on_disk(recorder)
+        write_summary(out, status="interrupted", **base, timings=timings, rows=rows,
                       final_values=recorder.final_values)
-        say(f"interrupted; {recorder.rows} rows kept in {recorder.path}")
+        say(f"interrupted; {rows} rows kept in {recorder.path}")
         raise
     finally:
         if progress is not None:
@@ -142,6 +156,15 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
     for line in describe(verdict):
         say(f"  {line}")
     return {"df": df, "compiled": compiled, "summary": summary, "fault": fault}
+
+
+def _rows_on_disk(recorder) -> int:
+    """Rows in the CSV: Ctrl-C can land between a row's write and the recorder's count of it."""
+    try:
+        with open(recorder.path, "rb") as f:
+            return max(0, sum(1 for _ in f) - 1)
+    except OSError:
+        return recorder.rows
 
 
 # ---------------------------------------------------------------------------------------------

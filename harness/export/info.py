@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import zipfile
 from pathlib import Path
 
@@ -94,5 +95,6 @@ def describe(fmu: Path) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    print(describe(args.fmu))
+    sys.stdout.write(describe(args.fmu) + "\n")
+    sys.stdout.flush()          # here, so that a closed pipe is seen by the CLI, not at exit
     return 0

@@ -6,8 +6,10 @@ Several instances of one FMU share one `FmuArchive` (one extraction, one loaded 
 from __future__ import annotations
 
 import shutil
+import tempfile
 import weakref
 import zipfile
+import zlib
 from xml.etree import ElementTree
 from dataclasses import dataclass
 from pathlib import Path
@@ -61,8 +63,14 @@ def check_fmu(path: Path):
     """Read and check an FMU's model description; a `FmuCheckError` saying what is wrong otherwise."""
     if not path.is_file():
         raise FmuCheckError(f"{path}: FMU file not found")
+    try:
+        with open(path, "rb"):
+            pass
+    except OSError as exc:
+        raise FmuCheckError(f"{path}: cannot read the FMU: {exc.strerror or exc}") from None
     if not zipfile.is_zipfile(path):
-        raise FmuCheckError(f"{path}: not an FMU (not a zip archive)")
+        raise FmuCheckError(f"{path}: not an FMU (not a zip archive: corrupt, truncated or "
+                            "another kind of file)")
     version = _fmi_version(path)
     if version != "2.0":
         raise FmuCheckError(
@@ -84,11 +92,37 @@ def check_fmu(path: Path):
     if binary not in names:
         platforms = sorted({n.split("/")[1] for n in names
                             if n.startswith("binaries/") and n.count("/") >= 2 and n.split("/")[1]})
+        libraries = sorted(n.rsplit("/", 1)[1] for n in names
+                           if n.startswith(f"binaries/{PLATFORM}/") and n.endswith(".so"))
+        if libraries:
+            raise FmuCheckError(
+                f"{path}: no {PLATFORM} binary for modelIdentifier "
+                f"{md.coSimulation.modelIdentifier!r} ({binary} missing; binaries/{PLATFORM}/ "
+                f"holds {', '.join(libraries)}): the modelIdentifier in modelDescription.xml "
+                "must name the binary")
         have = f"binaries for: {', '.join(platforms)}" if platforms else "no binaries at all"
         src = "; it has sources/, rebuild it for linux64" if any(
             n.startswith("sources/") for n in names) else ""
         raise FmuCheckError(f"{path}: no {PLATFORM} binary ({binary} missing; {have}){src}")
+    damaged = damaged_member(path)
+    if damaged is not None:
+        raise FmuCheckError(f"{path}: corrupt FMU archive: {damaged} "
+                            "(a damaged or incomplete copy; copy or export the FMU again)")
     return md
+
+
+def damaged_member(path: Path) -> str | None:
+    """'<member> does not unpack: <why>' for the first member of the zip that fails to unpack
+    or its CRC check; None when every member is whole (reading them all is ~1 ms per 50 kB)."""
+    with zipfile.ZipFile(path) as zf:
+        for info in zf.infolist():
+            try:
+                with zf.open(info) as f:
+                    while f.read(1 << 20):
+                        pass
+            except (zipfile.BadZipFile, zlib.error, EOFError, OSError) as exc:
+                return f"{info.filename} does not unpack: {exc}"
+    return None
 
 
 class FmuArchive:
@@ -122,10 +156,19 @@ class FmuArchive:
                 deps[name] = tuple(d.name for d in unknown.dependencies
                                    if self.variables[d.name].causality == "input")
         self.output_dependencies = deps
-        self.unzip_dir = Path(fmpy.extract(str(self.path)))
+        self.unzip_dir = Path(tempfile.mkdtemp(prefix="gridsync-fmu-"))
         # removed at close(), or when the archive is garbage collected without one
         self._cleanup = weakref.finalize(self, shutil.rmtree, str(self.unzip_dir), True)
-        self.library = Fmi2Library(self.unzip_dir / "binaries" / PLATFORM / f"{self.identifier}.so")
+        try:
+            fmpy.extract(str(self.path), unzipdir=str(self.unzip_dir))
+        except (zipfile.BadZipFile, zlib.error, EOFError, OSError) as exc:
+            self.close()
+            raise FmuCheckError(f"{self.path}: corrupt FMU archive, cannot unzip it: {exc}") from None
+        try:
+            self.library = Fmi2Library(self.unzip_dir / "binaries" / PLATFORM / f"{self.identifier}.so")
+        except FmuCheckError as exc:
+            self.close()
+            raise FmuCheckError(f"{self.path}: {exc}") from None
         self.resource_uri = (self.unzip_dir / "resources").as_uri()
         self.instances = 0
 

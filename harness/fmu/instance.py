@@ -27,7 +27,8 @@ class Instance:
                                      archive.resource_uri.encode(), byref(self._callbacks), 0, 1)
         if not handle:
             drop_callbacks(self._env)
-            raise FmuCallError(name, "fmi2Instantiate", 3, self._relevant())
+            raise FmuCallError(f"{name} ({archive.path}, GUID {archive.guid})", "fmi2Instantiate", 3,
+                               self._relevant())
         self.handle = ctypes.c_void_p(handle)
         archive.instances += 1
         self._freed = False

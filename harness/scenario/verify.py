@@ -14,6 +14,7 @@ from pathlib import Path
 from fmpy.model_description import read_model_description
 
 from harness.errors import UserError
+from harness.fmu.archive import damaged_member
 from harness.master.system import Component, PortMap
 from harness.scenario import reference as ref
 from harness.scenario.load import LoadedScenario, ScenarioError, _suggest, where
@@ -29,8 +30,14 @@ def read_fmu(path: Path):
     """The model description of a usable FMI 2.0 co-simulation FMU with a linux64 binary."""
     if not path.is_file():
         raise UserError(f"FMU not found: {path}")
+    try:
+        with open(path, "rb"):
+            pass
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read the FMU: {exc.strerror or exc}") from None
     if not zipfile.is_zipfile(path):
-        raise UserError(f"{path}: not an FMU (not a zip archive)")
+        raise UserError(f"{path}: not an FMU (not a zip archive: corrupt, truncated or another "
+                        "kind of file)")
     version = fmi_version(path)
     if version != "2.0":
         raise UserError(f"{path}: FMI {version}; GridSync runs FMI 2.0 co-simulation FMUs")
@@ -46,7 +53,16 @@ def read_fmu(path: Path):
     binary = f"binaries/linux64/{md.coSimulation.modelIdentifier}.so"
     with zipfile.ZipFile(path) as zf:
         if binary not in zf.namelist():
-            raise UserError(f"{path}: no linux64 binary ({binary} missing)")
+            libraries = [n for n in zf.namelist() if n.startswith("binaries/linux64/")
+                         and n.endswith(".so")]
+            hint = (f"; binaries/linux64/ holds {', '.join(n.rsplit('/', 1)[1] for n in libraries)}"
+                    f": the modelIdentifier {md.coSimulation.modelIdentifier!r} must name the "
+                    "binary") if libraries else ""
+            raise UserError(f"{path}: no linux64 binary ({binary} missing{hint})")
+    damaged = damaged_member(path)
+    if damaged is not None:
+        raise UserError(f"{path}: corrupt FMU archive: {damaged} "
+                        "(a damaged or incomplete copy; copy or export the FMU again)")
     return md
 
 
