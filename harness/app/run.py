@@ -12,7 +12,8 @@ import time
 from pathlib import Path
 
 from harness.errors import UserError
-from harness.scenario.load import LoadedScenario, ScenarioError, apply_overrides, load, validate
+from harness.scenario.load import (LoadedScenario, ScenarioError, apply_overrides, load, validate,
+                                   where)
 
 
 class RunError(UserError):
@@ -91,6 +92,10 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
     sc = loaded.model
     title = sc.scenario.name or loaded.path.stem
     try:
+        master = Master(compiled.system)    # the master's own checks, before anything is written
+    except UserError as exc:
+        raise ScenarioError(f"{loaded.path}: {exc}") from None
+    try:
         out.mkdir(parents=True, exist_ok=True)
         probe, existed = out / CSV, (out / CSV).exists()
         with open(probe, "a", encoding="utf-8"):          # writable, before anything runs
@@ -98,6 +103,7 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
         if not existed:
             probe.unlink()
     except OSError as exc:
+        master.close()
         raise RunError(f"{loaded.path}: cannot write the results into {out}: "
                        f"{exc.strerror or exc}" + (f" ({exc.filename})" if exc.filename else "")
                        ) from None
@@ -109,7 +115,6 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
                     for c in compiled.system.components})
     t1 = time.perf_counter()
     try:
-        master = Master(compiled.system)
         master.run(recorder, progress)
     except (UserError, RuntimeError, OSError) as exc:
         recorder.close()
@@ -188,7 +193,8 @@ def run_sweep(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=pri
             raw = apply_overrides(base, [(sweep.parameter, value)])
             model = validate(raw, loaded.path, loaded.text)
         except ScenarioError as exc:
-            raise ScenarioError(f"sweep value {i} ({sweep.parameter} = {value!r}): {exc}") from None
+            raise ScenarioError(f"{where(loaded, 'sweep', 'values')}: sweep value {i} "
+                                f"({sweep.parameter} = {value!r}): {exc}") from None
         cases.append((label, LoadedScenario(loaded.path, loaded.text, raw, model)))
     results = []
     for i, (label, case) in enumerate(cases):

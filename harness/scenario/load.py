@@ -195,7 +195,7 @@ def _format_loc(loc: tuple, raw: dict) -> str:
             out += f"[{part}]"
             named = node[part].get("name") if isinstance(node, list) and part < len(node) \
                 and isinstance(node[part], dict) else None
-            if named:
+            if isinstance(named, str) and named:
                 out += f"({named!r})"
         else:
             out += ("." if out else "") + str(part)

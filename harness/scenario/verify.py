@@ -150,6 +150,14 @@ def _check_component(ctx: _Context, comp: Component, vars_: dict, loc: tuple) ->
         if fmu_name not in vars_:
             ctx.fail(f"{ctx.at(*loc, 'ports', contract)}: {comp.name}: ports maps {contract!r} to "
                      f"{fmu_name!r}, which {comp.fmu.name} does not have" + _suggest(fmu_name, names))
+    if comp.steady_state is not None and comp.name not in ctx.units:
+        # asked for by the user ([[components]] steady_state): both names must exist
+        for name, want in zip(comp.steady_state, ("parameter", "output")):
+            var = vars_.get(name)
+            if var is None or var.causality != want:
+                ctx.fail(f"{ctx.at(*loc, 'steady_state')}: {comp.name}: steady_state names "
+                         f"{name!r}, which is not {_a(want)} of {comp.fmu.name}"
+                         + _suggest(name, [n for n, v in vars_.items() if v.causality == want]))
     if comp.steady_state is not None and comp.steady_state[0] not in vars_:
         comp = dataclasses.replace(comp, steady_state=None)   # no delta0: not in the joint solve
     if comp.name not in ctx.units:
