@@ -27,7 +27,13 @@ Initialization: all FMUs enter initialization mode, parameters are set, the firs
 point is resolved; then `steady-state` solves every component's `steady_state=(param, residual)`
 jointly (the residuals are read through the FMUs in initialization mode; loops are iterated
 there, since at a steady state a delayed value equals the current one), `settle` runs
-`settle_time` before `start` without events or recording, `none` does neither.
+`settle_time` before `start` without events or recording, `none` does neither. After
+fmi2ExitInitializationMode the first point is resolved once more (delayed loop inputs kept), so
+an FMU that computes its outputs only there (as pythonfmu FMUs do) is recorded and stepped
+from those outputs, not from its stale initialization-mode ones.
+Numerical health (`harness.master.health`): every output read at a communication point, and
+every recorded row, is checked; the first NaN or infinity stops the run with its
+`instance.variable` and time (the rows before it are kept).
 
 The hot loop calls the FMUs' FMI functions through raw ctypes pointers on buffers built once;
 a connection whose sources lie side by side in the output buffer and need no scaling is passed
@@ -40,6 +46,7 @@ Modules, each importing only those above it:
   actions         the value pass as raw FMI calls, and the loops that run and iterate them
   derivatives     the same for the derivative pass (input extrapolation)
   events, recording, initialization
+  health          the non-finite check and its message (shared with any other run loop)
   engine          `Master`: lifecycle, stepping and the run loop
 """
 from __future__ import annotations

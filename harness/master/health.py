@@ -12,6 +12,7 @@ import numpy as np
 
 from harness.master.errors import MasterError
 
+_ONES: dict[int, np.ndarray] = {}
 ADVICE = ("often a numerical instability of the step: try a smaller simulation.step or the "
           "FMU's maxInternalStep")
 
@@ -31,10 +32,15 @@ def message(label: str, value: float, time: float) -> str:
 def check_finite(values: np.ndarray, labels: Sequence[str], time: float) -> None:
     """Raise `NonFiniteError` for the first entry of `values` that is NaN or infinite.
 
-    `labels[i]` names entry i (``instance.variable``). Allocation-free when all is well: the sum
-    of the values is finite unless one of them is not (or the sum overflows, checked below).
+    `labels[i]` names entry i (``instance.variable``). Allocation-free when all is well: the
+    sum of the values, taken as a dot product with ones (about twice as fast as numpy's sum on
+    a few dozen values), is finite unless one of them is not (or it overflows, checked below).
     """
-    if math.isfinite(np.add.reduce(values)):
+    n = len(values)
+    ones = _ONES.get(n)
+    if ones is None:
+        ones = _ONES[n] = np.ones(n)
+    if math.isfinite(values.dot(ones)):
         return
     bad = np.flatnonzero(~np.isfinite(values))
     if len(bad):

@@ -91,3 +91,12 @@ def test_stiff_pll_gain_on_case_a_is_numerically_unstable(tmp_path, capsys):
     df = pd.read_csv(out / "results.csv")
     assert len(df) == round(0.3 / 1e-4) + 1
     assert math.isfinite(df["vsc1.f_pll"].abs().max())
+
+
+def test_check_finite_names_the_first_bad_entry():
+    from harness.master.health import NonFiniteError, check_finite
+    labels = ["a.x", "b.y", "c.z"]
+    check_finite(np.array([1e300, -1e300, 1e300]), labels, 0.0)     # huge but finite: fine
+    for bad in (np.nan, np.inf, -np.inf):
+        with pytest.raises(NonFiniteError, match=rf"^b\.y = {bad!r} at t = 0\.125 s: a non-finite"):
+            check_finite(np.array([1.0, bad, np.nan]), labels, 0.125)
