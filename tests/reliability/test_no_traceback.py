@@ -187,3 +187,23 @@ def test_a_run_ending_just_after_clearance(tmp_path, capsys):
     assert status == 0, err
     post = json.loads((out / "summary.json").read_text())["verdicts"]["vsc1"]["post_fault"]
     assert "last 0 s" not in post["reason"] and "the window is only" in post["reason"]
+
+
+@needs_fmus
+@pytest.mark.parametrize("command", ["export", "report"])
+def test_other_commands_with_an_unwritable_output(tmp_path, capsys, command):
+    """The CLI's last resort for a path that cannot be written: the path and the reason."""
+    blocker = tmp_path / "taken"
+    blocker.write_text("not a folder")
+    out = blocker / "sub" / "x"
+    if command == "export":
+        argv = ["export", ROOT / "tests" / "master" / "models" / "Gain.mo", "--model", "Gain",
+                "-o", out]
+    else:
+        assert main(["run", str(CASE_A), "--out", str(tmp_path / "res"), "--quiet",
+                     "--set", "simulation.stop=0.01"]) == 0
+        argv = ["report", tmp_path / "res", "-o", out]
+    status, err = cosim(capsys, *argv)
+    assert status == 2 and "Traceback" not in err
+    assert err.startswith(f"cosim {command}: error: ") and str(blocker) in err
+    assert blocker.read_text() == "not a folder"
