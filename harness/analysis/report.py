@@ -74,7 +74,8 @@ def _recompute_verdicts(folder: Path, summary: dict) -> tuple[dict, str | None]:
         loaded = load(scenario)
         power, _ = power_system(loaded.model)
         df = pd.read_csv(folder / CSV)
-        return assess(df, power, [c.name for c in power.converters]), None
+        return assess(df, power, [c.name for c in power.converters],
+                      step=(summary.get("options") or {}).get("step")), None
     except (UserError, ImportError, OSError) as exc:
         return {}, f"verdicts could not be recomputed: {exc}"
 
@@ -124,7 +125,7 @@ def verdict_table(verdicts: dict) -> list[str]:
             if not isinstance(w, dict):
                 continue
             n += 1
-            lines.append(f"| {name} | {title} | **{w.get('verdict', '?')}** | {w.get('slips', '-')} | "
+            lines.append(f"| {name} | {title} | **{w.get('verdict', '?')}** | {_fmt(w.get('slips'), 'd')} | "
                          f"{_fmt(w.get('peak_freq_dev_hz'), '+.2f')} | "
                          f"{_fmt(w.get('resync_time_s'), '.4f')} | {_fmt(w.get('final_u_q'), '+.4f')} | "
                          f"{_fmt(w.get('final_pll_input'), '+.4f')} |")

@@ -100,3 +100,20 @@ def test_check_finite_names_the_first_bad_entry():
     for bad in (np.nan, np.inf, -np.inf):
         with pytest.raises(NonFiniteError, match=rf"^b\.y = {bad!r} at t = 0\.125 s: a non-finite"):
             check_finite(np.array([1.0, bad, np.nan]), labels, 0.125)
+
+
+@pytest.mark.skipif(not (ROOT / "fmus" / "VSC.fmu").is_file(), reason="committed FMUs not built")
+def test_report_recomputes_the_same_verdict(tmp_path, capsys):
+    """`cosim report` on a summary without verdicts recomputes them with the run's step."""
+    out = tmp_path / "kp"
+    status, err = cosim(capsys, "run", ROOT / "scenarios" / "case_a_ffc.toml", "--out", out,
+                        "--quiet", "--set", "converters.vsc1.kp=1e7", "--set", "simulation.stop=0.3")
+    assert status == 0, err
+    summary = json.loads((out / "summary.json").read_text())
+    del summary["verdicts"]
+    (out / "summary.json").write_text(json.dumps(summary))
+    status, err = cosim(capsys, "report", out, "-o", tmp_path / "r.md")
+    assert status == 0, err
+    text = (tmp_path / "r.md").read_text()
+    assert "| vsc1 | fault | **numerically unstable** | - |" in text
+    assert "loss of synchronism" not in text
