@@ -1,7 +1,7 @@
 """FMU access: open and check FMI 2.0 co-simulation FMUs, instantiate them, call them fast."""
 from harness.fmu.archive import FmuArchive, FmuStore, Variable, check_fmu
-from harness.fmu.errors import FmuCallError, FmuCheckError, UnknownVariableError
+from harness.fmu.errors import FmuCallError, FmuCheckError, FmuProcessError, UnknownVariableError
 from harness.fmu.instance import Instance
 
 __all__ = ["FmuArchive", "FmuStore", "Variable", "check_fmu", "FmuCallError", "FmuCheckError",
-           "UnknownVariableError", "Instance"]
+           "FmuProcessError", "UnknownVariableError", "Instance"]

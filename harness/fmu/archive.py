@@ -1,7 +1,9 @@
 """An FMU file opened once: model description, checks, the unzipped folder and its shared library.
 
 Several instances of one FMU share one `FmuArchive` (one extraction, one loaded library);
-`FmuArchive.close()` removes the extracted folder once the master is done.
+`FmuArchive.close()` removes the extracted folder once the master is done. The binary is loaded
+into this process only when an instance runs in-process: an isolated instance
+(`harness.fmu.isolation`) loads it in its own host process.
 """
 from __future__ import annotations
 
@@ -99,6 +101,7 @@ class FmuArchive:
         self.model_description = md = check_fmu(self.path)
         self.identifier: str = md.coSimulation.modelIdentifier
         self.guid: str = md.guid
+        self.generation_tool: str = md.generationTool or ""
         self.can_handle_variable_step: bool = bool(md.coSimulation.canHandleVariableCommunicationStepSize)
         self.only_once_per_process: bool = bool(md.coSimulation.canBeInstantiatedOnlyOncePerProcess)
         #: FMI 2.0 input/output derivatives: fmi2SetRealInputDerivatives has an effect, and
@@ -125,9 +128,22 @@ class FmuArchive:
         self.unzip_dir = Path(fmpy.extract(str(self.path)))
         # removed at close(), or when the archive is garbage collected without one
         self._cleanup = weakref.finalize(self, shutil.rmtree, str(self.unzip_dir), True)
-        self.library = Fmi2Library(self.unzip_dir / "binaries" / PLATFORM / f"{self.identifier}.so")
+        self.binary_path = self.unzip_dir / "binaries" / PLATFORM / f"{self.identifier}.so"
+        self._library: Fmi2Library | None = None
         self.resource_uri = (self.unzip_dir / "resources").as_uri()
-        self.instances = 0
+        self.instances = 0            # live instances in this process (isolated ones not counted)
+
+    @property
+    def library(self) -> Fmi2Library:
+        """The FMU's own binary loaded into this process (on first use)."""
+        if self._library is None:
+            self._library = Fmi2Library(self.binary_path)
+        return self._library
+
+    @property
+    def built_by_gridsync(self) -> bool:
+        """Exported by the project's own exporter (`generationTool`): runs in-process by default."""
+        return self.generation_tool.startswith("GridSync exporter")
 
     @property
     def label(self) -> str:

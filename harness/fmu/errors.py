@@ -48,5 +48,26 @@ class FmuCallError(UserError):
         return head + ": " + " | ".join(self.messages[-5:])
 
     def at_time(self, time: float, step_end: float | None = None) -> "FmuCallError":
-        """The same error with the simulation time (or step) it happened at."""
-        return FmuCallError(self.instance, self.function, self.status, self.messages, time, step_end)
+        """The same error (same class) with the simulation time (or step) it happened at."""
+        new = type(self).__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        new.time, new.step_end = time, step_end
+        Exception.__init__(new, new._text())
+        return new
+
+
+class FmuProcessError(FmuCallError):
+    """The host process of an isolated FMU instance ended: a crash (signal), an exit, or killed
+    after the call timeout. `exit_status` is what `cosim run` exits with (scenarios/README.md)."""
+
+    SIGNALLED, EXITED, TIMED_OUT = 1, 2, 3
+
+    def __init__(self, instance: str, function: str, status: int, messages: list[str],
+                 time: float | None = None, step_end: float | None = None, *, fmu: str = "",
+                 ended: int = 1, detail: int = 0):
+        self.fmu, self.ended, self.detail = fmu, ended, detail
+        super().__init__(instance, function, status, messages, time, step_end)
+
+    @property
+    def exit_status(self) -> int:
+        return 4 if self.ended == self.TIMED_OUT else 3

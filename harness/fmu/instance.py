@@ -1,4 +1,9 @@
-"""One FMU instance: lifecycle calls, typed get/set, and the raw handles the master's hot loop uses."""
+"""One FMU instance: lifecycle calls, typed get/set, and the raw handles the master's hot loop uses.
+
+`isolated=True` runs the instance in its own host process (`harness.fmu.isolation`): `lib` is
+then the isolation shim, which has the same FMI functions, so callers see no difference except
+that a crash or hang of the FMU becomes an `FmuProcessError` instead of ending this process.
+"""
 from __future__ import annotations
 
 import ctypes
@@ -6,7 +11,7 @@ from collections import deque
 from ctypes import byref, c_char_p, c_double, c_int, c_uint
 
 from harness.fmu.archive import FmuArchive, Variable
-from harness.fmu.errors import FmuCallError, FmuCheckError
+from harness.fmu.errors import FmuCallError, FmuCheckError, FmuProcessError
 from harness.fmu.fmi2 import drop_callbacks, make_callbacks
 
 fmi2CoSimulation = 1
@@ -15,12 +20,22 @@ _WANTED = ("error", "fatal", "warning", "discard")
 
 
 class Instance:
-    def __init__(self, archive: FmuArchive, name: str):
-        if archive.only_once_per_process and archive.instances > 0:
-            raise FmuCheckError(f"{archive.label}: canBeInstantiatedOnlyOncePerProcess is set, "
-                                f"cannot create a second instance {name!r}")
+    def __init__(self, archive: FmuArchive, name: str, *, isolated: bool = False,
+                 call_timeout: float | None = None):
+        """`call_timeout` (s, isolated only): an FMI call that takes longer kills the process."""
+        self.isolated = isolated
+        if isolated:
+            from harness.fmu import isolation
+            isolation.configure(archive, call_timeout)
+            lib = isolation.shim_library()
+        else:
+            if archive.only_once_per_process and archive.instances > 0:
+                raise FmuCheckError(f"{archive.label}: canBeInstantiatedOnlyOncePerProcess is set, "
+                                    f"cannot create a second instance {name!r} in this process; "
+                                    "run it in its own process (isolation = \"process\")")
+            lib = archive.library
         self.archive, self.name = archive, name
-        self.lib = lib = archive.library
+        self.lib = lib
         self.messages: deque[tuple[int, str]] = deque(maxlen=100)   # (fmi2Status, text)
         self._callbacks, self._env = make_callbacks(self.messages)
         handle = lib.fmi2Instantiate(name.encode(), fmi2CoSimulation, archive.guid.encode(),
@@ -29,7 +44,8 @@ class Instance:
             drop_callbacks(self._env)
             raise FmuCallError(name, "fmi2Instantiate", 3, self._relevant())
         self.handle = ctypes.c_void_p(handle)
-        archive.instances += 1
+        if not isolated:
+            archive.instances += 1
         self._freed = False
         self._terminated = False
         self._failed = 0          # 3 after fmi2Error, 4 after fmi2Fatal
@@ -57,6 +73,12 @@ class Instance:
         """The error for a failed call; remembers the FMI state it leaves the instance in."""
         if status >= 3:
             self._failed = max(self._failed, status)
+        if self.isolated:
+            from harness.fmu import isolation
+            state, detail = isolation.state(self.handle)
+            if state != isolation.ALIVE:
+                return FmuProcessError(self.name, function, status, self._relevant(),
+                                       fmu=self.archive.label, ended=state, detail=detail)
         return FmuCallError(self.name, function, status, self._relevant())
 
     # --- lifecycle ----------------------------------------------------------------------------
@@ -86,8 +108,12 @@ class Instance:
             # after fmi2Fatal no function of the FMU may be called at all: the instance leaks
             if self._failed < 4:
                 self.lib.fmi2FreeInstance(self.handle)
+            elif self.isolated:       # its host process goes, without another call of the FMU
+                from harness.fmu import isolation
+                isolation.discard(self.handle)
             drop_callbacks(self._env)
-            self.archive.instances -= 1
+            if not self.isolated:
+                self.archive.instances -= 1
 
     # --- values -------------------------------------------------------------------------------
     def get(self, variables: list[Variable]) -> list:

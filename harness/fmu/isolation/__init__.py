@@ -1,0 +1,90 @@
+"""Out-of-process FMU instances: the isolation shim and its host process (C, built on demand).
+
+An isolated instance looks like any other to the master: `harness.fmu.Instance` loads the shim
+library (`shim.c`) in place of the FMU's binary, and the shim exports the FMI 2.0 co-simulation
+functions, forwarding each call over shared memory to a host process (`host.c`) that loads the
+real binary; one host process per instance. `protocol.h` is the layout of the shared region.
+Both are compiled with `harness.cbuild.build` (cached).
+"""
+from __future__ import annotations
+
+import ctypes
+from ctypes import c_char_p, c_double, c_int, c_uint32, c_void_p, POINTER
+from functools import lru_cache
+from pathlib import Path
+
+from harness.cbuild import build
+
+HERE = Path(__file__).parent
+#: gsiso_state: what ended the host process
+ALIVE, SIGNALLED, EXITED, TIMED_OUT = 0, 1, 2, 3
+
+
+def _sources(*names: str) -> dict[str, str]:
+    return {name: (HERE / name).read_text() for name in names}
+
+
+@lru_cache(maxsize=None)
+def host_executable() -> Path:
+    return build("gridsync-fmu-host", _sources("host.c", "protocol.h", "futex.h"),
+                 kind="executable", libraries=("-ldl",))
+
+
+@lru_cache(maxsize=None)
+def shim_library():
+    """The shim as an `Fmi2Library` (loaded once; every isolated instance shares it)."""
+    from harness.fmu.fmi2 import Fmi2Library
+
+    lib = Fmi2Library(build("gridsync-fmu-shim", _sources("shim.c", "protocol.h", "futex.h")))
+    dll = lib._dll
+    dll.gsiso_configure.restype = c_int
+    dll.gsiso_configure.argtypes = [c_char_p, c_char_p, c_char_p, c_double, c_uint32,
+                                    POINTER(c_uint32), c_uint32, POINTER(c_uint32), c_char_p, c_int]
+    dll.gsiso_state.restype = c_int
+    dll.gsiso_state.argtypes = [c_void_p, POINTER(c_int)]
+    dll.gsiso_pid.restype = c_int
+    dll.gsiso_pid.argtypes = [c_void_p]
+    dll.gsiso_discard.restype = None
+    dll.gsiso_discard.argtypes = [c_void_p]
+    return lib
+
+
+def configure(archive, timeout: float | None) -> None:
+    """Tell the shim what the next fmi2Instantiate runs: `archive`'s binary in a new host
+    process, the call timeout (s, None = none) and which Real outputs to cache."""
+    lib = shim_library()
+    real = {n: v for n, v in archive.variables.items() if v.type == "Real"}
+    outs = [n for n in archive.outputs if n in real]
+    ins = [n for n in archive.inputs if n in real]
+    col = {n: j for j, n in enumerate(ins)}
+    dep = bytearray(len(outs) * len(ins))
+    for i, name in enumerate(outs):
+        for d in archive.output_dependencies.get(name, ()):
+            if d in col:
+                dep[i * len(ins) + col[d]] = 1
+    out_vr = (c_uint32 * max(1, len(outs)))(*[real[n].vr for n in outs])
+    in_vr = (c_uint32 * max(1, len(ins)))(*[real[n].vr for n in ins])
+    status = lib._dll.gsiso_configure(
+        str(host_executable()).encode(), str(archive.binary_path).encode(),
+        archive.label.encode(), float(timeout or 0.0), len(outs), out_vr, len(ins), in_vr,
+        bytes(dep) or b"\0", int(archive.max_output_derivative_order >= 1))
+    if status != 0:
+        from harness.fmu.errors import FmuCheckError
+        raise FmuCheckError(f"{archive.label}: too many outputs or too long a path for the "
+                            "isolated process")
+
+
+def state(handle) -> tuple[int, int]:
+    """(ALIVE | SIGNALLED | EXITED | TIMED_OUT, signal or exit status) of an isolated instance."""
+    detail = c_int()
+    st = shim_library()._dll.gsiso_state(handle, ctypes.byref(detail))
+    return st, detail.value
+
+
+def discard(handle) -> None:
+    """End an instance's host process without calling its FMU (after fmi2Fatal)."""
+    shim_library()._dll.gsiso_discard(handle)
+
+
+def pid(handle) -> int:
+    return shim_library()._dll.gsiso_pid(handle)
