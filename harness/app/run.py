@@ -1,8 +1,12 @@
-"""`cosim run SCENARIO.toml [--out DIR] [--quiet] [--set key=value ...]`.
+"""`cosim run SCENARIO.toml [--out DIR] [--quiet] [--set key=value ...] [--isolation MODE]`.
 
 Writes `results.csv` (streamed while running) and `results.parquet`, `summary.json` and figures
 into `--out` (default `results/<scenario-stem>/`). A `[sweep]` runs one case per value into
 sub-folders and draws an overlay of all runs.
+
+Exit status: 0 done; 2 bad input or an FMU error (fmi2Error/fmi2Fatal); 3 the process of an
+isolated FMU crashed (a signal) or exited; 4 a timeout (`step_timeout`, `run_timeout`).
+A failed run keeps its rows and writes `summary.json` with `"status": "failed"` and the error.
 """
 from __future__ import annotations
 
@@ -16,7 +20,14 @@ from harness.scenario.load import LoadedScenario, ScenarioError, apply_overrides
 
 
 class RunError(UserError):
-    """A run that started and failed; the message says where its rows are."""
+    """A run that started and failed; the message says where its rows are.
+
+    `exit_status`: that of the cause (an isolated FMU's crash: 3, a timeout: 4), else 2.
+    """
+
+    def __init__(self, message: str, exit_status: int = 2):
+        super().__init__(message)
+        self.exit_status = exit_status
 
 
 def add_arguments(parser) -> None:
@@ -27,16 +38,29 @@ def add_arguments(parser) -> None:
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a scenario key before validation, value as TOML "
                              "(e.g. --set simulation.stop=0.5 --set converters.vsc1.kp=200)")
+    parser.add_argument("--isolation", choices=("auto", "process", "none"), default=None,
+                        help="run FMUs in their own processes ('process'), all in this one "
+                             "('none'), or as each component says ('auto'); sets "
+                             "simulation.isolation")
 
 
 def run(args) -> int:
-    loaded = load(args.scenario, args.overrides)
+    overrides = list(args.overrides)
+    if getattr(args, "isolation", None) is not None:
+        overrides.append(f'simulation.isolation="{args.isolation}"')
+    loaded = load(args.scenario, overrides)
     out = args.out if args.out is not None else Path("results") / args.scenario.stem
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr))
-    if loaded.model.sweep is not None:
-        run_sweep(loaded, out, quiet=args.quiet, say=say)
-    else:
-        run_case(loaded, out, quiet=args.quiet, say=say)
+    try:
+        if loaded.model.sweep is not None:
+            run_sweep(loaded, out, quiet=args.quiet, say=say)
+        else:
+            run_case(loaded, out, quiet=args.quiet, say=say)
+    except RunError as exc:
+        if exc.exit_status == 2:
+            raise
+        print(f"cosim run: error: {exc}", file=sys.stderr)
+        return exc.exit_status
     return 0
 
 
@@ -108,7 +132,8 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
                 f"{recorder.path}") if recorder.rows else f"; no rows were recorded ({out})"
         write_summary(out, status="failed", error=str(exc), **base, timings=timings,
                       rows=recorder.rows, final_values=recorder.final_values)
-        raise RunError(f"{loaded.path}: run failed: {exc}{kept}") from exc
+        raise RunError(f"{loaded.path}: run failed: {exc}{kept}",
+                       getattr(exc, "exit_status", 2)) from exc
     except KeyboardInterrupt:
         recorder.close()
         timings["run_s"] = time.perf_counter() - t1

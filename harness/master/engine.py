@@ -45,6 +45,7 @@ Modules, each importing only those above it:
 from __future__ import annotations
 
 import math
+import time as wallclock
 from ctypes import c_double, c_int
 from typing import Callable
 
@@ -54,7 +55,7 @@ from harness.errors import UserError
 from harness.fmu import FmuCallError, FmuStore
 from harness.master.actions import bind_value_pass, iterate, run_actions
 from harness.master.derivatives import bind_derivative_pass, iterate_derivatives, run_dactions
-from harness.master.errors import MasterError
+from harness.master.errors import MasterError, RunTimeoutError
 from harness.master.events import SAME_POINT, build_events
 from harness.master.graph import Loop
 from harness.master.initialization import (STEADY_STATE_TOLERANCE, instantiate, solve_steady_state,
@@ -83,6 +84,7 @@ class Master:
         try:
             self._check_options()
             self._units = open_units(system, self._store)
+            self._isolation_notes()
             self._links = resolve_links(system, self._units)
             self._schedule = Schedule(self._units, self._links, self.options.algebraic_loops)
             self.graph, self.loops = self._schedule.graph, self._schedule.loops
@@ -124,6 +126,22 @@ class Master:
                             f"got {o.input_extrapolation!r}")
         if o.loop_max_iterations < 1 or not o.loop_tolerance > 0:
             raise UserError("simulation.loop_max_iterations must be >= 1 and loop_tolerance > 0")
+        if o.isolation not in ("auto", "process", "none"):
+            raise UserError(f"simulation.isolation: expected 'auto', 'process' or 'none', "
+                            f"got {o.isolation!r}")
+        for key in ("step_timeout", "run_timeout"):
+            value = getattr(o, key)
+            if value is not None and not (value > 0 and math.isfinite(value)):
+                raise UserError(f"simulation.{key} must be a number of seconds > 0, got {value!r}")
+
+    def _isolation_notes(self) -> None:
+        isolated = [u.name for u in self._units.values() if u.isolated]
+        if isolated:
+            self.notes.append("isolation: in their own processes: " + ", ".join(isolated))
+        inproc = [u.name for u in self._units.values() if not u.isolated]
+        if self.options.step_timeout is not None and inproc:
+            self.notes.append(f"step_timeout applies to isolated FMUs only; in this process (a "
+                              f"call that hangs cannot be interrupted): {', '.join(inproc)}")
 
     def port(self, text: str, causality: tuple[str, ...] | None = None, what: str = "variable",
              where: str = "") -> Port:
@@ -311,6 +329,8 @@ class Master:
         with the time and the FMU's message.
         """
         opened = False
+        limit = self.options.run_timeout
+        self._deadline = None if limit is None else wallclock.monotonic() + limit
         try:
             self.initialize()
             recorder.open(list(self.names))
@@ -335,7 +355,13 @@ class Master:
         next_report = o.start + report_every
         step = self.step
         stop = o.stop - eps
+        deadline, now = self._deadline, wallclock.monotonic
         while self.time < stop:
+            if deadline is not None and now() > deadline:
+                raise RunTimeoutError(
+                    f"run_timeout of {o.run_timeout:g} s exceeded at t = {self.time:.9g} s "
+                    f"(simulated {self.time - o.start:.6g} of {o.stop - o.start:.6g} s); the run "
+                    "was stopped")
             t = step()
             if t >= next_out - eps:
                 write(t, fill())

@@ -25,7 +25,8 @@ def instantiate(units: dict[str, Unit], o: Options) -> None:
     """Instantiate every unit, set up its experiment and set its parameters."""
     t0 = start_time(o)
     for unit in units.values():
-        unit.instance = Instance(unit.archive, unit.name)
+        unit.instance = Instance(unit.archive, unit.name, isolated=unit.isolated,
+                                 call_timeout=o.step_timeout)
         unit.instance.setup_experiment(t0, o.stop)
         for pname, value in unit.component.parameters.items():
             var = unit.archive.variables.get(pname)

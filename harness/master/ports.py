@@ -52,16 +52,30 @@ def split_name(text: str, where: str) -> tuple[str, str]:
     return inst, var
 
 
-class Unit:
-    """One component: its archive, instance and name resolution through the port map."""
+ISOLATION = ("process", "none")
 
-    def __init__(self, component: Component, store: FmuStore):
+
+class Unit:
+    """One component: its archive, instance and name resolution through the port map.
+
+    `isolated`: the instance runs in a host process of its own (the run-level `isolation`
+    unless "auto", else the component's, else "process" unless the GridSync exporter built it).
+    """
+
+    def __init__(self, component: Component, store: FmuStore, isolation: str = "auto"):
         self.component = component
         self.name = component.name
+        if component.isolation is not None and component.isolation not in ISOLATION:
+            raise UserError(f"component {component.name!r}: isolation must be 'process' or "
+                            f"'none', got {component.isolation!r}")
         try:
             self.archive = store.open(component.fmu)
         except UserError as exc:
             raise prefixed(exc, f"component {component.name!r}") from None
+        mode = isolation if isolation != "auto" else component.isolation
+        if mode is None:
+            mode = "none" if self.archive.built_by_gridsync else "process"
+        self.isolated = mode == "process"
         self.instance: Instance | None = None
         self._contract_of = {pm.fmu_name: c for c, pm in component.ports.items()}
         for contract, pm in component.ports.items():
@@ -103,7 +117,7 @@ def open_units(system: System, store: FmuStore) -> dict[str, Unit]:
             raise UserError(f"component name {comp.name!r} is used twice")
         if not comp.name or "." in comp.name:
             raise UserError(f"component name {comp.name!r}: must be non-empty, without '.'")
-        units[comp.name] = Unit(comp, store)
+        units[comp.name] = Unit(comp, store, system.options.isolation)
     return units
 
 

@@ -33,6 +33,9 @@ class Component:
     #: FMU parameter the steady-state initialization may solve for (e.g. "delta0"), with the
     #: output that must vanish (e.g. "u_q"); None = not part of the steady-state solve
     steady_state: tuple[str, str] | None = None
+    #: "process": in a host process of its own (`harness.fmu.isolation`); "none": in this
+    #: process; None: "none" for FMUs built by the GridSync exporter, "process" for all others
+    isolation: Literal["process", "none"] | None = None
 
 
 @dataclass(frozen=True)
@@ -67,6 +70,10 @@ class Options:
     #: inputs over a step: "linear" u(t) = u + du/dt (t - t_c) with du/dt from the source FMUs'
     #: output derivatives (FMI 2.0 canInterpolateInputs / maxOutputDerivativeOrder), or "hold"
     input_extrapolation: Literal["linear", "hold"] = "linear"
+    #: run-level override of every component's isolation ("auto": each component's own choice)
+    isolation: Literal["auto", "process", "none"] = "auto"
+    step_timeout: float | None = None          # s wall per FMI call of an isolated FMU (killed)
+    run_timeout: float | None = None           # s wall for the whole run, checked between steps
 
 
 @dataclass(frozen=True)

@@ -158,6 +158,8 @@ class Converter(_Table):
     parameters: dict[str, ParameterValue] = {}
     ports: dict[str, str] = {}                   # contract name -> FMU name (ports, parameters)
     units: Units | None = None
+    #: own process, or this one; default: "none" for GridSync-exported FMUs, else "process"
+    isolation: Literal["process", "none"] | None = None
 
     @model_validator(mode="after")
     def _rating(self) -> "Converter":
@@ -185,6 +187,7 @@ class ComponentSpec(_Table):
     ports: dict[str, str] = {}
     #: [parameter, residual output]: vary the parameter until the output vanishes
     steady_state: Annotated[list[str], Field(min_length=2, max_length=2)] | None = None
+    isolation: Literal["process", "none"] | None = None
 
 
 class ConnectionSpec(_Table):
@@ -217,6 +220,9 @@ class Simulation(_Table):
     initialization: Literal["steady-state", "settle", "none"] = "steady-state"
     settle_time: NonNegative = 0.0
     output: Output = Output()
+    isolation: Literal["auto", "process", "none"] = "auto"   # overrides every component's
+    step_timeout: Positive | None = None         # s wall per FMI call of an isolated FMU
+    run_timeout: Positive | None = None          # s wall for the run, checked between steps
 
     @model_validator(mode="after")
     def _span(self) -> "Simulation":
