@@ -115,6 +115,12 @@ class Instance:
             if not self.isolated:
                 self.archive.instances -= 1
 
+    def set_deadline(self, deadline: float, run_timeout: float) -> None:
+        """Isolated only: a call still running at `deadline` (`time.monotonic()`) is killed."""
+        if self.isolated:
+            from harness.fmu import isolation
+            isolation.set_deadline(self.handle, deadline, run_timeout)
+
     # --- values -------------------------------------------------------------------------------
     def get(self, variables: list[Variable]) -> list:
         """Values of variables of any supported type, in order."""

@@ -79,6 +79,7 @@ class Master:
         self.time = system.options.start
         self._initialized = False
         self._closed = False
+        self._deadline: float | None = None   # time.monotonic() when run_timeout is up
         self._store = FmuStore()
         self._units: dict[str, Unit] = {}
         try:
@@ -151,6 +152,9 @@ class Master:
     # ====================================================================== instantiation
     def _instantiate(self) -> None:
         instantiate(self._units, self.options)
+        if self._deadline is not None:      # isolated FMUs are killed in a call that outlasts it
+            for u in self._units.values():
+                u.instance.set_deadline(self._deadline, self.options.run_timeout)
         self._t0 = start_time(self.options)
         vp = bind_value_pass(self._schedule, self._units, self.values, self.in_vals)
         self._segments, self._plain = vp.segments, vp.plain

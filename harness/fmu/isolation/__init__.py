@@ -44,6 +44,8 @@ def shim_library():
     dll.gsiso_state.argtypes = [c_void_p, POINTER(c_int)]
     dll.gsiso_pid.restype = c_int
     dll.gsiso_pid.argtypes = [c_void_p]
+    dll.gsiso_set_deadline.restype = None
+    dll.gsiso_set_deadline.argtypes = [c_void_p, c_double, c_double]
     dll.gsiso_discard.restype = None
     dll.gsiso_discard.argtypes = [c_void_p]
     return lib
@@ -88,3 +90,9 @@ def discard(handle) -> None:
 
 def pid(handle) -> int:
     return shim_library()._dll.gsiso_pid(handle)
+
+
+def set_deadline(handle, deadline: float, run_timeout: float) -> None:
+    """Kill the instance's host process if a call is still running at `deadline`
+    (`time.monotonic()` s: the same clock as the shim's CLOCK_MONOTONIC)."""
+    shim_library()._dll.gsiso_set_deadline(handle, deadline, run_timeout)

@@ -1,7 +1,7 @@
 /* The host process of one isolated FMU instance: loads the FMU's real binary and serves the
  * shim's requests from the shared region (protocol.h) until fmi2FreeInstance or the parent dies.
  *
- * usage: gridsync-fmu-host SHM_FD BINARY
+ * usage: gridsync-fmu-host SHM_FD BINARY LABEL   (LABEL: the FMU file's name, for messages)
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -75,13 +75,16 @@ static void logger(void *env, const char *instance, fmi2Status status, const cha
     do {                                                                                      \
         *(void **)&F.field = dlsym(lib, "fmi2" name);                                         \
         if (!F.field && required && !load_error[0])                                          \
-            snprintf(load_error, sizeof load_error, "the binary does not export fmi2%s", name); \
+            snprintf(load_error, sizeof load_error, "%s: the binary does not export fmi2%s", label, name); \
     } while (0)
+
+static const char *label = "";
 
 static void load(const char *path) {
     void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!lib) {
-        snprintf(load_error, sizeof load_error, "cannot load the binary: %s", dlerror());
+        snprintf(load_error, sizeof load_error, "%s: cannot load its linux64 binary: %s", label,
+                 dlerror());
         return;
     }
     SYM("Instantiate", Instantiate, 1); SYM("FreeInstance", FreeInstance, 1);
@@ -217,8 +220,8 @@ static fmi2Status serve(void) {
 }
 
 int main(int argc, char **argv) {
-    if (argc != 3) {
-        fprintf(stderr, "usage: %s SHM_FD BINARY\n", argv[0]);
+    if (argc != 4) {
+        fprintf(stderr, "usage: %s SHM_FD BINARY LABEL\n", argv[0]);
         return 64;
     }
     prctl(PR_SET_PDEATHSIG, SIGKILL);
@@ -229,6 +232,7 @@ int main(int argc, char **argv) {
         return 65;
     }
     close(fd);
+    label = argv[3];
     load(argv[2]);
     uint32_t seen = 0;
     gsi_spin spin;

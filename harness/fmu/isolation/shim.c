@@ -58,6 +58,7 @@ typedef struct {
     Slot *outs, *ins;                /* sorted by vr */
     unsigned char *valid, *dvalid;   /* per output: cached value / first derivative usable */
     gsi_spin spin;
+    double deadline, run_timeout;    /* CLOCK_MONOTONIC s when the run's time is up (0: never) */
 } Inst;
 
 static Config pending;
@@ -174,14 +175,22 @@ static fmi2Status rpc(Inst *I, int op) {
             ended(I, st, op);
             return 4;
         }
-        if (I->cfg.timeout > 0 && gsi_now() - start > I->cfg.timeout) {
+        double now = gsi_now();
+        int late = I->cfg.timeout > 0 && now - start > I->cfg.timeout;
+        int over = I->deadline > 0 && now > I->deadline;
+        if (late || over) {
             kill(I->pid, SIGKILL);
             waitpid(I->pid, &st, 0);
             replay(I);
             I->state = TIMED_OUT;
             I->detail = SIGKILL;
-            say(I, 4, "%s of %s did not return within the step_timeout of %g s; its process "
-                "(pid %d) was killed (SIGKILL)", OPS[op], I->cfg.label, I->cfg.timeout, (int)I->pid);
+            if (late)
+                say(I, 4, "%s of %s did not return within the step_timeout of %g s; its process "
+                    "(pid %d) was killed (SIGKILL)", OPS[op], I->cfg.label, I->cfg.timeout, (int)I->pid);
+            else
+                say(I, 4, "%s of %s had not returned when the run_timeout of %g s ran out; its "
+                    "process (pid %d) was killed (SIGKILL)", OPS[op], I->cfg.label, I->run_timeout,
+                    (int)I->pid);
             return 4;
         }
     }
@@ -226,6 +235,12 @@ EXPORT int gsiso_state(fmi2Component c, int *detail) {
     Inst *I = c;
     if (detail) *detail = I->detail;
     return I->state;
+}
+
+/* The run's wall-clock limit: a call still running at `deadline` (CLOCK_MONOTONIC s) is killed. */
+EXPORT void gsiso_set_deadline(fmi2Component c, double deadline, double run_timeout) {
+    ((Inst *)c)->deadline = deadline;
+    ((Inst *)c)->run_timeout = run_timeout;
 }
 
 EXPORT int gsiso_pid(fmi2Component c) { return (int)((Inst *)c)->pid; }
@@ -309,7 +324,7 @@ EXPORT fmi2Component fmi2Instantiate(const char *name, int type, const char *gui
     memcpy(S->out_vr, cf->out_vr, sizeof(uint32_t) * cf->n_out);
     char fdtext[32];
     snprintf(fdtext, sizeof fdtext, "%d", fd);
-    char *argv[] = {cf->host, fdtext, cf->binary, NULL};
+    char *argv[] = {cf->host, fdtext, cf->binary, cf->label, NULL};
     pid_t parent = getpid();
     pid_t pid = fork();
     if (pid == 0) {                  /* only async-signal-safe calls until exec */

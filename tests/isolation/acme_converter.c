@@ -1,0 +1,122 @@
+/* A hand-written FMI 2.0 co-simulation FMU standing in for a vendor's converter binary.
+ *
+ * y' = (u - y) / T (explicit Euler, 10 substeps per step), z = k u (direct feedthrough).
+ * Misbehaviour on demand, from parameters: crash_at (segfault in fmi2DoStep once t >= crash_at),
+ * hang_at (never returns from fmi2DoStep), error_at (fmi2Error with a logged reason),
+ * exit_at (the process exits), all off when negative. Its state is static, as in binaries that
+ * declare canBeInstantiatedOnlyOncePerProcess: a second instance in one process is refused.
+ */
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#define EXPORT __attribute__((visibility("default")))
+typedef void *fmi2Component;
+typedef int fmi2Status;
+typedef struct {
+    void (*logger)(void *, const char *, fmi2Status, const char *, const char *, ...);
+    void *(*allocateMemory)(size_t, size_t);
+    void (*freeMemory)(void *);
+    void (*stepFinished)(void *, fmi2Status);
+    void *componentEnvironment;
+} fmi2CallbackFunctions;
+
+enum { U, Y, Z, T, CRASH_AT, HANG_AT, ERROR_AT, K, EXIT_AT, NV };
+
+static struct {
+    int used;
+    double v[NV];
+    double time;
+    fmi2CallbackFunctions cb;
+    char name[256];
+} M;
+
+static void say(fmi2Status s, const char *cat, const char *fmt, ...) {
+    char text[512];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(text, sizeof text, fmt, ap);
+    va_end(ap);
+    if (M.cb.logger) M.cb.logger(M.cb.componentEnvironment, M.name, s, cat, "%s", text);
+}
+
+EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
+EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
+
+EXPORT fmi2Component fmi2Instantiate(const char *name, int type, const char *guid, const char *res,
+                                     const fmi2CallbackFunctions *cb, int visible, int logging) {
+    (void)type; (void)guid; (void)res; (void)visible; (void)logging;
+    if (M.used) {
+        if (cb && cb->logger)
+            cb->logger(cb->componentEnvironment, name, 3, "logStatusError",
+                       "acme: only one instance per process (static state)");
+        return NULL;
+    }
+    memset(&M, 0, sizeof M);
+    M.used = 1;
+    M.cb = *cb;
+    snprintf(M.name, sizeof M.name, "%s", name);
+    M.v[T] = 0.01; M.v[CRASH_AT] = -1; M.v[HANG_AT] = -1; M.v[ERROR_AT] = -1; M.v[K] = 2.0;
+    M.v[EXIT_AT] = -1;
+    return &M;
+}
+
+EXPORT void fmi2FreeInstance(fmi2Component c) { (void)c; M.used = 0; }
+EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, int on, size_t n, const char *const *cats) {
+    (void)c; (void)on; (void)n; (void)cats; return 0;
+}
+EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, int td, double tol, double start, int sd, double stop) {
+    (void)c; (void)td; (void)tol; (void)sd; (void)stop; M.time = start; return 0;
+}
+EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return 0; }
+EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) { (void)c; return 0; }
+EXPORT fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return 0; }
+EXPORT fmi2Status fmi2Reset(fmi2Component c) { (void)c; return 0; }
+
+EXPORT fmi2Status fmi2GetReal(fmi2Component c, const unsigned *vr, size_t n, double *value) {
+    (void)c;
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] >= NV) return 3;
+        value[i] = vr[i] == Z ? M.v[K] * M.v[U] : M.v[vr[i]];
+    }
+    return 0;
+}
+EXPORT fmi2Status fmi2SetReal(fmi2Component c, const unsigned *vr, size_t n, const double *value) {
+    (void)c;
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] >= NV || vr[i] == Y || vr[i] == Z) return 3;
+        M.v[vr[i]] = value[i];
+    }
+    return 0;
+}
+EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const unsigned *vr, size_t n, int *v) {
+    (void)c; (void)vr; (void)v; return n ? 3 : 0;
+}
+EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const unsigned *vr, size_t n, const int *v) {
+    (void)c; (void)vr; (void)v; return n ? 3 : 0;
+}
+EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const unsigned *vr, size_t n, int *v) {
+    (void)c; (void)vr; (void)v; return n ? 3 : 0;
+}
+EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, const unsigned *vr, size_t n, const int *v) {
+    (void)c; (void)vr; (void)v; return n ? 3 : 0;
+}
+
+static int due(int which, double t) { return M.v[which] >= 0 && t >= M.v[which] - 1e-12; }
+
+EXPORT fmi2Status fmi2DoStep(fmi2Component c, double t, double h, int noSetPrior) {
+    (void)c; (void)noSetPrior;
+    if (due(CRASH_AT, t)) *(volatile int *)0 = 1;
+    if (due(HANG_AT, t)) for (;;) sleep(1);
+    if (due(EXIT_AT, t)) exit(7);
+    if (due(ERROR_AT, t)) {
+        say(3, "logStatusError", "acme: DC-link overvoltage trip at t = %g s", t);
+        return 3;
+    }
+    double dt = h / 10;
+    for (int i = 0; i < 10; i++) M.v[Y] += dt * (M.v[U] - M.v[Y]) / M.v[T];
+    M.time = t + h;
+    return 0;
+}

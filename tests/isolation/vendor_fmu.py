@@ -1,0 +1,58 @@
+"""Vendor-like FMUs for the isolation tests and benchmark: a hand-written FMI 2.0 co-simulation
+binary (`acme_converter.c`, not built by the GridSync exporter) zipped with its model description."""
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+from harness.cbuild import build
+
+SOURCE = Path(__file__).with_name("acme_converter.c")
+IDENTIFIER = "AcmeConverter"
+
+_VARIABLES = [  # name, causality, variability, start
+    ("u", "input", "continuous", 0.0),
+    ("y", "output", "continuous", None),
+    ("z", "output", "continuous", None),
+    ("T", "parameter", "fixed", 0.01),
+    ("crash_at", "parameter", "fixed", -1.0),
+    ("hang_at", "parameter", "fixed", -1.0),
+    ("error_at", "parameter", "fixed", -1.0),
+    ("k", "parameter", "fixed", 2.0),
+    ("exit_at", "parameter", "fixed", -1.0),
+]
+
+
+def model_description(once: bool) -> str:
+    rows = []
+    for vr, (name, causality, variability, start) in enumerate(_VARIABLES):
+        initial = ' initial="exact"' if causality == "output" else ""
+        real = f'<Real start="{start!r}"/>' if start is not None else "<Real/>"
+        rows.append(f'    <ScalarVariable name="{name}" valueReference="{vr}" causality="{causality}" '
+                    f'variability="{variability}"{initial}>{real}</ScalarVariable>')
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="AcmeConverter" guid="{{acme-0001}}"
+  generationTool="Acme FMU SDK 1.0" variableNamingConvention="flat">
+  <CoSimulation modelIdentifier="{IDENTIFIER}" canHandleVariableCommunicationStepSize="true"
+    canBeInstantiatedOnlyOncePerProcess="{'true' if once else 'false'}"/>
+  <LogCategories><Category name="logStatusError"/></LogCategories>
+  <ModelVariables>
+{chr(10).join(rows)}
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="2" dependencies=""/>
+      <Unknown index="3" dependencies="1"/>
+    </Outputs>
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def build_vendor_fmu(path: Path, *, once: bool = False) -> Path:
+    """Acme's converter FMU at `path` (binary compiled with the system compiler, cached)."""
+    binary = build("test-acme-converter", {"acme_converter.c": SOURCE.read_text()})
+    with zipfile.ZipFile(path, "w") as zf:
+        zf.writestr("modelDescription.xml", model_description(once))
+        zf.write(binary, f"binaries/linux64/{IDENTIFIER}.so")
+    return path
