@@ -141,3 +141,32 @@ def test_an_unloadable_binary_is_reported_by_the_host(tmp_path, capsys):
     assert "no rows were recorded" in err
     assert not (tmp_path / "out" / "results.csv").exists()
     assert summary(tmp_path / "out")["status"] == "failed"
+
+
+def test_ctrl_c_stops_an_isolated_run_cleanly(tmp_path, acme):
+    # Ctrl-C signals the whole process group: the host processes ignore it, so the parent
+    # stops as it does in-process (exit 130, rows kept) instead of reporting a crashed FMU
+    import signal
+    import subprocess
+    import sys
+
+    path = scenario(tmp_path, acme)
+    path.write_text(path.read_text().replace("stop = 1.0", "stop = 1000.0"))
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", "run", str(path), "--out",
+                             str(out), "--quiet"], stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not (out / "results.csv").exists() or (out / "results.csv").stat().st_size < 10000:
+            assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
+            time.sleep(0.1)
+        os.killpg(proc.pid, signal.SIGINT)
+        err = proc.communicate(timeout=60)[1]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert "killed by signal" not in err
+    assert summary(out)["status"] == "interrupted"
+    assert len(pd.read_csv(out / "results.csv")) > 10

@@ -225,6 +225,8 @@ int main(int argc, char **argv) {
         return 64;
     }
     prctl(PR_SET_PDEATHSIG, SIGKILL);
+    /* Ctrl-C reaches the whole process group: the parent stops the run and frees us */
+    signal(SIGINT, SIG_IGN);
     int fd = atoi(argv[1]);
     S = mmap(NULL, sizeof(gsi_shm), PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
     if (S == MAP_FAILED) {

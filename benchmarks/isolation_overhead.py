@@ -1,0 +1,130 @@
+"""Cost of running an FMU in its own process: time per FMU-step, isolated minus in-process.
+
+    python benchmarks/isolation_overhead.py [--steps 20000] [--repeat 5] [--no-case-a]
+
+- "acme" is the vendor-like converter of the isolation tests (tests/isolation/acme_converter.c,
+  hand-written FMI 2.0, built here with the system compiler): one instance whose output y is
+  fed back to its input u (u = 1 - y), so each communication point is the usual get y, set u,
+  fmi2DoStep; input extrapolation "hold". Isolated, that is one round trip per step (the set
+  travels with the step, the step's reply carries y).
+- "Case A" (unless --no-case-a) is scenarios/case_a_ffc.toml with the reference converter vsc1
+  isolated or not (grid and network in-process): the reference VSC declares output
+  derivatives, so with linear input extrapolation each step costs two round trips (the output
+  derivatives are read after the new inputs are set, then the step).
+How the peers were run: the in-process and isolated runs alternate in this one Python process,
+`--repeat` times each, same FMUs, same machine load; only the stepping loop (Master.run after
+initialization is excluded: the first row onwards) is timed. Figures: the median wall time per
+step of each, and their difference (the overhead per isolated FMU-step); CPU time per step of
+the parent plus the host processes (getrusage of this process and its reaped children), which
+other load on a shared machine inflates less than wall time.
+Target (issue 12): under 20 us per FMU-step on top of in-process.
+"""
+from __future__ import annotations
+
+import argparse
+import resource
+import statistics
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests" / "isolation"))
+
+from harness.master.engine import Master  # noqa: E402
+from harness.master.system import Component, Connection, Options, System  # noqa: E402
+from vendor_fmu import build_vendor_fmu  # noqa: E402
+
+
+class NullRecorder:
+    def open(self, names):
+        pass
+
+    def write(self, t, row):
+        if self.t0 is None:
+            self.t0 = (time.perf_counter(), _cpu())
+
+    def close(self):
+        pass
+
+    def __init__(self):
+        self.t0 = None
+
+
+def _cpu() -> float:
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def timed(system: System) -> tuple[float, float]:
+    """(wall s, CPU s) of the stepping loop, per step."""
+    rec = NullRecorder()
+    master = Master(system)
+    master.run(rec)
+    wall, cpu = time.perf_counter(), _cpu()
+    steps = round((system.options.stop - system.options.start) / system.options.step)
+    return (wall - rec.t0[0]) / steps, (cpu - rec.t0[1]) / steps
+
+
+def acme_system(fmu: Path, steps: int, isolation: str) -> System:
+    h = 1e-4
+    return System(
+        (Component("acme", fmu, {"u": 0.0}, isolation=isolation),),
+        (Connection("acme.y", "acme.u", gain=-1.0, offset=1.0),),
+        options=Options(stop=steps * h, step=h, output_interval=steps * h, initialization="none",
+                        input_extrapolation="hold"))
+
+
+def case_a_system(steps: int, isolation: str) -> System:
+    from harness.scenario.load import load
+    from harness.scenario.powersystem import compile_scenario
+
+    loaded = load(ROOT / "scenarios" / "case_a_ffc.toml")
+    system = compile_scenario(loaded).system
+    comps = tuple(replace(c, isolation=isolation if c.name == "vsc1" else "none")
+                  for c in system.components)
+    o = system.options
+    return replace(system, components=comps,
+                   options=replace(o, stop=o.start + steps * o.step, output_interval=None))
+
+
+def compare(label: str, make, repeat: int) -> None:
+    runs = {"none": [], "process": []}
+    for _ in range(repeat):
+        for mode in runs:
+            runs[mode].append(timed(make(mode)))
+    med = {m: (statistics.median(w for w, _ in r), statistics.median(c for _, c in r))
+           for m, r in runs.items()}
+    (w0, c0), (w1, c1) = med["none"], med["process"]
+    print(f"{label}:")
+    print(f"  in-process   {w0 * 1e6:8.2f} us/step wall   {c0 * 1e6:8.2f} us/step CPU")
+    print(f"  isolated     {w1 * 1e6:8.2f} us/step wall   {c1 * 1e6:8.2f} us/step CPU "
+          "(parent + host)")
+    print(f"  overhead     {(w1 - w0) * 1e6:8.2f} us per isolated FMU-step (wall), "
+          f"{(c1 - c0) * 1e6:.2f} us (CPU); target < 20 us")
+    spread = [w * 1e6 for w, _ in runs["process"]]
+    print(f"  isolated wall per run (us/step): {', '.join(f'{s:.1f}' for s in spread)}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=20000)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--no-case-a", action="store_true")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        fmu = build_vendor_fmu(Path(tmp) / "acme.fmu")
+        timed(acme_system(fmu, 200, "process"))          # build the shim and host first
+        compare(f"acme (vendor-like, hold), {args.steps} steps, median of {args.repeat}",
+                lambda mode: acme_system(fmu, args.steps, mode), args.repeat)
+    if not args.no_case_a:
+        steps = min(args.steps, 4000)
+        compare(f"Case A, vsc1 isolated or not (linear extrapolation), {steps} steps, "
+                f"median of {args.repeat}", lambda mode: case_a_system(steps, mode), args.repeat)
+
+
+if __name__ == "__main__":
+    main()
