@@ -37,26 +37,30 @@ class Instance:
         self.archive, self.name = archive, name
         self.lib = lib
         self.messages: deque[tuple[int, str]] = deque(maxlen=100)   # (fmi2Status, text)
-        self._callbacks, self._env = make_callbacks(self.messages)
-        handle = lib.fmi2Instantiate(name.encode(), fmi2CoSimulation, archive.guid.encode(),
-                                     archive.resource_uri.encode(), byref(self._callbacks), 0, 1)
-        if not handle:
-            drop_callbacks(self._env)
-            raise FmuCallError(name, "fmi2Instantiate", 3, self._relevant())
-        self.handle = ctypes.c_void_p(handle)
-        if not isolated:
-            archive.instances += 1
         self._freed = False
         self._terminated = False
         self._failed = 0          # 3 after fmi2Error, 4 after fmi2Fatal
+        self._callbacks, self._env = make_callbacks(self.messages)
+        handle = lib.fmi2Instantiate(name.encode(), fmi2CoSimulation, archive.guid.encode(),
+                                     archive.resource_uri.encode(), byref(self._callbacks), 0, 1)
+        self.handle = ctypes.c_void_p(handle)
+        if not handle:
+            drop_callbacks(self._env)
+            raise self.error(3, "fmi2Instantiate")
+        if not isolated:
+            archive.instances += 1
         # all categories off, then only those that carry warnings and errors back on (an FMU
         # without such categories keeps logging everything: its errors must not be lost)
         wanted = [c for c in archive.log_categories if any(w in c.lower() for w in _WANTED)]
         if wanted:
             cats = (c_char_p * len(wanted))(*[c.encode() for c in wanted])
-            self.check(lib.fmi2SetDebugLogging(self.handle, 0, 0, None), "fmi2SetDebugLogging")
-            self.check(lib.fmi2SetDebugLogging(self.handle, 1, len(wanted), cats),
-                       "fmi2SetDebugLogging")
+            try:
+                self.check(lib.fmi2SetDebugLogging(self.handle, 0, 0, None), "fmi2SetDebugLogging")
+                self.check(lib.fmi2SetDebugLogging(self.handle, 1, len(wanted), cats),
+                           "fmi2SetDebugLogging")
+            except BaseException:
+                self.close()      # nobody else holds the instance (or its host process)
+                raise
 
     # --- status -----------------------------------------------------------------------------
     def _relevant(self) -> list[str]:
@@ -75,7 +79,7 @@ class Instance:
             self._failed = max(self._failed, status)
         if self.isolated:
             from harness.fmu import isolation
-            state, detail = isolation.state(self.handle)
+            state, detail = isolation.state(self.handle if self.handle.value else None)
             if state != isolation.ALIVE:
                 return FmuProcessError(self.name, function, status, self._relevant(),
                                        fmu=self.archive.label, ended=state, detail=detail)

@@ -3,7 +3,8 @@
  * y' = (u - y) / T (explicit Euler, 10 substeps per step), z = k u (direct feedthrough).
  * Misbehaviour on demand, from parameters: crash_at (segfault in fmi2DoStep once t >= crash_at),
  * hang_at (never returns from fmi2DoStep), error_at (fmi2Error with a logged reason),
- * exit_at (the process exits), all off when negative. Its state is static, as in binaries that
+ * exit_at (the process exits), all off when negative; $ACME_CRASH_ON_INSTANTIATE: a segfault
+ * in fmi2Instantiate. Its state is static, as in binaries that
  * declare canBeInstantiatedOnlyOncePerProcess: a second instance in one process is refused.
  */
 #include <stdarg.h>
@@ -48,6 +49,7 @@ EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
 EXPORT fmi2Component fmi2Instantiate(const char *name, int type, const char *guid, const char *res,
                                      const fmi2CallbackFunctions *cb, int visible, int logging) {
     (void)type; (void)guid; (void)res; (void)visible; (void)logging;
+    if (getenv("ACME_CRASH_ON_INSTANTIATE")) *(volatile int *)0 = 1;
     if (M.used) {
         if (cb && cb->logger)
             cb->logger(cb->componentEnvironment, name, 3, "logStatusError",

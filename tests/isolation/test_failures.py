@@ -15,7 +15,7 @@ import pytest
 
 from harness.cli import main
 
-from conftest import scenario
+from vendor_fmu import scenario
 
 
 def run(capsys, path, out, *extra):
@@ -57,6 +57,17 @@ def test_segfault_in_do_step_ends_the_run_with_status_3(tmp_path, acme, capsys):
     assert "signal 11 (SIGSEGV" in s["error"] and "acme1" in s["error"]
     assert s["rows"] == 501
     assert_rows_up_to(tmp_path / "out", 0.5, reference_rows(tmp_path, acme, capsys))
+
+
+def test_segfault_in_instantiate_ends_the_run_with_status_3(tmp_path, acme, capsys, monkeypatch):
+    monkeypatch.setenv("ACME_CRASH_ON_INSTANTIATE", "1")
+    status, err = run(capsys, scenario(tmp_path, acme), tmp_path / "out")
+    assert status == 3
+    assert re.search(r"acme1: fmi2Instantiate returned fmi2Error: \[Fatal/isolation\] the process "
+                     r"running acme\.fmu \(pid \d+\) was killed by signal 11 \(SIGSEGV", err), err
+    assert "no rows were recorded" in err
+    assert summary(tmp_path / "out")["status"] == "failed"
+    assert not (tmp_path / "out" / "results.csv").exists()
 
 
 def test_exit_of_the_fmu_process_ends_the_run_with_status_3(tmp_path, acme, capsys):

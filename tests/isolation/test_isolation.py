@@ -16,7 +16,7 @@ from harness.fmu import FmuArchive, Instance
 from harness.master.engine import Master
 from harness.master.system import Component, Options, System
 
-from conftest import scenario
+from vendor_fmu import scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -1,5 +1,6 @@
 """Vendor-like FMUs for the isolation tests and benchmark: a hand-written FMI 2.0 co-simulation
-binary (`acme_converter.c`, not built by the GridSync exporter) zipped with its model description."""
+binary (`acme_converter.c`, not built by the GridSync exporter) zipped with its model
+description; and generic scenarios around them."""
 from __future__ import annotations
 
 import zipfile
@@ -55,4 +56,21 @@ def build_vendor_fmu(path: Path, *, once: bool = False) -> Path:
     with zipfile.ZipFile(path, "w") as zf:
         zf.writestr("modelDescription.xml", model_description(once))
         zf.write(binary, f"binaries/linux64/{IDENTIFIER}.so")
+    return path
+
+
+def scenario(folder: Path, fmu: Path, *, instances: dict[str, dict] | None = None,
+             simulation: str = "") -> Path:
+    """A generic scenario: acme instances (name -> parameters), each driven by a step of its
+    input u from 0 to 1 at t = 0.1 s, run to 1 s in steps of 1 ms."""
+    instances = instances or {"acme1": {}}
+    text = []
+    for name, params in instances.items():
+        params = {"u": 0.0, **params}
+        body = ", ".join(f"{k} = {v!r}" for k, v in params.items())
+        text.append(f'[[components]]\nname = "{name}"\nfmu = "{fmu}"\nparameters = {{ {body} }}\n')
+        text.append(f'[[events]]\ntime = 0.1\ntarget = "{name}.u"\nvalue = 1.0\n')
+    text.append(f"[simulation]\nstop = 1.0\nstep = 1e-3\n{simulation}\n")
+    path = folder / "scenario.toml"
+    path.write_text("\n".join(text))
     return path

@@ -13,7 +13,7 @@ from ctypes import c_char_p, c_double, c_int, c_uint32, c_void_p, POINTER
 from functools import lru_cache
 from pathlib import Path
 
-from harness.cbuild import build
+from harness.cbuild import CompilerNotFound, build
 
 HERE = Path(__file__).parent
 #: gsiso_state: what ended the host process
@@ -24,10 +24,19 @@ def _sources(*names: str) -> dict[str, str]:
     return {name: (HERE / name).read_text() for name in names}
 
 
+def _build(name: str, files: tuple[str, ...], **kw) -> Path:
+    try:
+        return build(name, _sources(*files), **kw)
+    except CompilerNotFound as exc:
+        raise CompilerNotFound(f"{exc} (FMUs run in their own process through a small C program "
+                               "built on first use; or run them in-process with "
+                               "isolation = \"none\")") from None
+
+
 @lru_cache(maxsize=None)
 def host_executable() -> Path:
-    return build("gridsync-fmu-host", _sources("host.c", "protocol.h", "futex.h"),
-                 kind="executable", libraries=("-ldl",))
+    return _build("gridsync-fmu-host", ("host.c", "protocol.h", "futex.h"), kind="executable",
+                  libraries=("-ldl",))
 
 
 @lru_cache(maxsize=None)
@@ -35,13 +44,15 @@ def shim_library():
     """The shim as an `Fmi2Library` (loaded once; every isolated instance shares it)."""
     from harness.fmu.fmi2 import Fmi2Library
 
-    lib = Fmi2Library(build("gridsync-fmu-shim", _sources("shim.c", "protocol.h", "futex.h")))
+    lib = Fmi2Library(_build("gridsync-fmu-shim", ("shim.c", "protocol.h", "futex.h")))
     dll = lib._dll
     dll.gsiso_configure.restype = c_int
     dll.gsiso_configure.argtypes = [c_char_p, c_char_p, c_char_p, c_double, c_uint32,
                                     POINTER(c_uint32), c_uint32, POINTER(c_uint32), c_char_p, c_int]
     dll.gsiso_state.restype = c_int
     dll.gsiso_state.argtypes = [c_void_p, POINTER(c_int)]
+    dll.gsiso_failed_state.restype = c_int
+    dll.gsiso_failed_state.argtypes = [POINTER(c_int)]
     dll.gsiso_pid.restype = c_int
     dll.gsiso_pid.argtypes = [c_void_p]
     dll.gsiso_set_deadline.restype = None
@@ -77,9 +88,12 @@ def configure(archive, timeout: float | None) -> None:
 
 
 def state(handle) -> tuple[int, int]:
-    """(ALIVE | SIGNALLED | EXITED | TIMED_OUT, signal or exit status) of an isolated instance."""
+    """(ALIVE | SIGNALLED | EXITED | TIMED_OUT, signal or exit status) of an isolated instance;
+    `handle` None: of the host of the last fmi2Instantiate that failed."""
     detail = c_int()
-    st = shim_library()._dll.gsiso_state(handle, ctypes.byref(detail))
+    dll = shim_library()._dll
+    st = (dll.gsiso_failed_state(ctypes.byref(detail)) if handle is None
+          else dll.gsiso_state(handle, ctypes.byref(detail)))
     return st, detail.value
 
 

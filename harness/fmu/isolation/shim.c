@@ -63,6 +63,7 @@ typedef struct {
 
 static Config pending;
 static int have_pending;
+static int failed_state, failed_detail;   /* how the host of the last failed fmi2Instantiate ended */
 static const double SPIN_S = 50e-6;   /* max spin of either side; $GRIDSYNC_ISOLATION_SPIN_US */
 static const long long SLICE_NS = 20000000LL;   /* how often a silent host is checked on */
 
@@ -243,6 +244,12 @@ EXPORT void gsiso_set_deadline(fmi2Component c, double deadline, double run_time
     ((Inst *)c)->run_timeout = run_timeout;
 }
 
+/* gsiso_state of the host of the last fmi2Instantiate that failed (0: it did not die). */
+EXPORT int gsiso_failed_state(int *detail) {
+    if (detail) *detail = failed_detail;
+    return failed_state;
+}
+
 EXPORT int gsiso_pid(fmi2Component c) { return (int)((Inst *)c)->pid; }
 
 static void release(Inst *I) {
@@ -267,6 +274,7 @@ EXPORT fmi2Component fmi2Instantiate(const char *name, int type, const char *gui
                                      const fmi2CallbackFunctions *functions, int visible,
                                      int loggingOn) {
     Inst *I = calloc(1, sizeof(Inst));
+    failed_state = failed_detail = 0;
     if (!I) return NULL;
     snprintf(I->name, sizeof I->name, "%s", name ? name : "");
     if (functions) I->cb = *functions;
@@ -346,6 +354,8 @@ EXPORT fmi2Component fmi2Instantiate(const char *name, int type, const char *gui
     S->flag1 = visible;
     S->flag2 = loggingOn;
     if (rpc(I, GSI_INSTANTIATE) > 1) {
+        failed_state = I->state;
+        failed_detail = I->detail;
         if (I->state == ALIVE) {
             kill(I->pid, SIGKILL);
             waitpid(I->pid, NULL, 0);
