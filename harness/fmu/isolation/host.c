@@ -16,16 +16,6 @@
 #include "futex.h"
 #include "protocol.h"
 
-typedef void *fmi2Component;
-typedef int fmi2Status;
-typedef struct {
-    void (*logger)(void *, const char *, fmi2Status, const char *, const char *, ...);
-    void *(*allocateMemory)(size_t, size_t);
-    void (*freeMemory)(void *);
-    void (*stepFinished)(void *, fmi2Status);
-    void *componentEnvironment;
-} fmi2CallbackFunctions;
-
 typedef fmi2Component (*Instantiate_t)(const char *, int, const char *, const char *,
                                        const fmi2CallbackFunctions *, int, int);
 typedef void (*Free_t)(fmi2Component);

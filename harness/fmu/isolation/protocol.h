@@ -10,7 +10,19 @@
 #ifndef GSI_PROTOCOL_H
 #define GSI_PROTOCOL_H
 
+#include <stddef.h>
 #include <stdint.h>
+
+/* the FMI 2.0 types both sides use (the standard's headers are not needed for these) */
+typedef void *fmi2Component;
+typedef int fmi2Status;
+typedef struct {
+    void (*logger)(void *, const char *, fmi2Status, const char *, const char *, ...);
+    void *(*allocateMemory)(size_t, size_t);
+    void (*freeMemory)(void *);
+    void (*stepFinished)(void *, fmi2Status);
+    void *componentEnvironment;
+} fmi2CallbackFunctions;
 
 #define GSI_MAXN 16384          /* max value references in one call, queued sets, outputs */
 #define GSI_STR 65536           /* strings of a request (instantiate, debug categories) */

@@ -25,16 +25,6 @@
 
 #define EXPORT __attribute__((visibility("default")))
 
-typedef void *fmi2Component;
-typedef int fmi2Status;
-typedef struct {
-    void (*logger)(void *, const char *, fmi2Status, const char *, const char *, ...);
-    void *(*allocateMemory)(size_t, size_t);
-    void (*freeMemory)(void *);
-    void (*stepFinished)(void *, fmi2Status);
-    void *componentEnvironment;
-} fmi2CallbackFunctions;
-
 enum { ALIVE = 0, SIGNALLED = 1, EXITED = 2, TIMED_OUT = 3 };
 
 typedef struct { uint32_t vr, index; } Slot;
