@@ -1,4 +1,4 @@
-"""Vendor-like FMUs (hand-written C, built once per session) and scenario files around them."""
+"""Vendor-like FMUs (hand-written C, built once per test run) and scenario files around them."""
 from __future__ import annotations
 
 import sys
