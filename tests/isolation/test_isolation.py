@@ -21,8 +21,9 @@ from vendor_fmu import scenario
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def script(archive: FmuArchive, isolated: bool, seed: int, n: int = 400) -> list[float]:
-    """Every value read in a random sequence of sets, gets and steps."""
+def script(archive: FmuArchive, isolated: bool, seed: int, n: int = 400) -> list:
+    """Every value read in a random sequence of sets, gets and steps, then every message the
+    FMU logged."""
     rng = random.Random(seed)
     inst = Instance(archive, "x", isolated=isolated)
     seen: list[float] = []
@@ -43,7 +44,7 @@ def script(archive: FmuArchive, isolated: bool, seed: int, n: int = 400) -> list
             else:
                 inst.do_step(t, 1e-4)
                 t += 1e-4
-        return seen
+        return seen + list(inst.messages)
     finally:
         inst.close()
 
@@ -57,11 +58,13 @@ def test_values_of_an_isolated_vendor_fmu_equal_in_process(acme, seed):
         archive.close()
 
 
-def test_values_of_the_isolated_reference_vsc_equal_in_process():
-    # outputs with and without direct feedthrough, output derivatives, a real RK4 step
+def test_values_and_messages_of_the_isolated_reference_vsc_equal_in_process():
+    # outputs with and without direct feedthrough, a real RK4 step, messages it logs
     archive = FmuArchive(ROOT / "fmus" / "VSC.fmu")
     try:
-        assert script(archive, True, 3, 200) == script(archive, False, 3, 200)
+        isolated = script(archive, True, 3, 200)
+        assert isolated == script(archive, False, 3, 200)
+        assert any(isinstance(m, tuple) and "fmi2Instantiate" in m[1] for m in isolated)
     finally:
         archive.close()
 
