@@ -147,7 +147,8 @@ def test_an_unloadable_binary_is_reported_by_the_host(tmp_path, capsys):
     path = scenario(tmp_path, fmu)
     status, err = run(capsys, path, tmp_path / "out")
     assert status == 2
-    assert "acme1: fmi2Instantiate returned fmi2Error: [Error/isolation] broken.fmu: cannot load " \
+    assert f"acme1 ({fmu}, GUID " in err        # the instance, the FMU file and its GUID
+    assert "): fmi2Instantiate returned fmi2Error: [Error/isolation] broken.fmu: cannot load " \
         "its linux64 binary:" in err
     assert "no rows were recorded" in err
     assert not (tmp_path / "out" / "results.csv").exists()
