@@ -1,4 +1,4 @@
-"""`cosim run SCENARIO.toml [--out DIR] [--quiet] [--set key=value ...]`.
+"""`cosim run SCENARIO.toml|STUDY.ssp [--out DIR] [--quiet] [--set key=value ...]`.
 
 Writes `results.csv` (streamed while running) and `results.parquet`, `summary.json` and figures
 into `--out` (default `results/<scenario-stem>/`). A `[sweep]` runs one case per value into
@@ -20,7 +20,8 @@ class RunError(UserError):
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("scenario", type=Path, help="scenario TOML file")
+    parser.add_argument("scenario", type=Path,
+                        help="scenario TOML file, or an SSP 1.0 archive (.ssp) or folder")
     parser.add_argument("--out", type=Path, default=None,
                         help="result folder (default: results/<scenario-stem>/)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar, no messages")
@@ -30,9 +31,16 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    loaded = load(args.scenario, args.overrides)
     out = args.out if args.out is not None else Path("results") / args.scenario.stem
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr))
+    from harness.ssp.read import is_ssp
+
+    if is_ssp(args.scenario):
+        from harness.app.ssp import run_ssp
+
+        run_ssp(args.scenario, out, args.overrides, quiet=args.quiet, say=say)
+        return 0
+    loaded = load(args.scenario, args.overrides)
     if loaded.model.sweep is not None:
         run_sweep(loaded, out, quiet=args.quiet, say=say)
     else:
@@ -72,6 +80,21 @@ def _progress(options, label: str, quiet: bool):
 def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=print,
              label: str | None = None) -> dict:
     """Compile, check, run, write results, figures and the summary of one case."""
+    from harness.scenario.powersystem import compile_scenario
+    from harness.scenario.verify import check_system
+
+    t0 = time.perf_counter()
+    compiled = check_system(loaded, compile_scenario(loaded))
+    sc = loaded.model
+    return run_compiled(compiled, out, source=loaded.path, title=sc.scenario.name or loaded.path.stem,
+                        description=sc.scenario.description, quiet=quiet, say=say, label=label,
+                        started=t0)
+
+
+def run_compiled(compiled, out: Path, *, source: Path, title: str, description: str = "",
+                 quiet: bool = False, say=print, label: str | None = None,
+                 started: float | None = None) -> dict:
+    """Run a compiled system (from a scenario or an SSP); write results, figures and the summary."""
     import pandas as pd
 
     from harness.analysis.verdicts import assess, describe
@@ -79,22 +102,18 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
     from harness.results.figures import figures
     from harness.results.summary import write_summary
     from harness.results.writer import CsvRecorder
-    from harness.scenario.powersystem import compile_scenario
-    from harness.scenario.verify import check_system
 
     timings: dict[str, float] = {}
-    t0 = time.perf_counter()
-    compiled = check_system(loaded, compile_scenario(loaded))
+    t0 = time.perf_counter() if started is None else started
     for note in compiled.notes:
         say(note)
     timings["compile_s"] = time.perf_counter() - t0
-    sc = loaded.model
-    title = sc.scenario.name or loaded.path.stem
+    options = compiled.system.options
     out.mkdir(parents=True, exist_ok=True)
     recorder = CsvRecorder(out)
-    progress = _progress(compiled.system.options, label or title, quiet)
-    base = dict(scenario=loaded.path, name=title, description=sc.scenario.description,
-                options=compiled.system.options, instances={
+    progress = _progress(options, label or title, quiet)
+    base = dict(scenario=source, name=title, description=description,
+                options=options, instances={
                     c.name: {"fmu": c.fmu, "parameters": c.parameters}
                     for c in compiled.system.components})
     t1 = time.perf_counter()
@@ -108,7 +127,7 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
                 f"{recorder.path}") if recorder.rows else f"; no rows were recorded ({out})"
         write_summary(out, status="failed", error=str(exc), **base, timings=timings,
                       rows=recorder.rows, final_values=recorder.final_values)
-        raise RunError(f"{loaded.path}: run failed: {exc}{kept}") from exc
+        raise RunError(f"{source}: run failed: {exc}{kept}") from exc
     except KeyboardInterrupt:
         recorder.close()
         timings["run_s"] = time.perf_counter() - t1
@@ -132,7 +151,7 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
     timings["post_s"] = time.perf_counter() - t2
     timings["total_s"] = time.perf_counter() - t0
     summary = dict(status="ok", **base, timings=timings, rows=recorder.rows,
-                   steps=round((sc.simulation.stop - sc.simulation.start) / sc.simulation.step),
+                   steps=round((options.stop - options.start) / options.step),
                    final_values=recorder.final_values, verdicts=verdict,
                    files=[p.relative_to(out) for p in [recorder.path, recorder.parquet_path, *files]
                           if p is not None], notes=[*compiled.notes, *master.notes])

@@ -135,7 +135,10 @@ def resolve_links(system: System, units: dict[str, Unit]) -> dict[tuple[str, str
         key = (tgt.component, tgt.var.name)
         if key in links:
             raise UserError(f"{where}: input {tgt.label} is already driven by {links[key].src.label}")
-        a = src.scale * c.gain / tgt.scale
-        b = (src.offset * c.gain + c.offset - tgt.offset) / tgt.scale
+        if c.fmu_units:
+            a, b = c.gain, c.offset
+        else:
+            a = src.scale * c.gain / tgt.scale
+            b = (src.offset * c.gain + c.offset - tgt.offset) / tgt.scale
         links[key] = Link(src, tgt, a, b)
     return links

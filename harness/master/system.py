@@ -37,11 +37,15 @@ class Component:
 
 @dataclass(frozen=True)
 class Connection:
-    """``target = source * gain + offset`` at every communication point (contract names)."""
+    """``target = source * gain + offset`` at every communication point (contract names).
+
+    With `fmu_units` the gain and offset apply between the FMU values themselves, the ports'
+    scales not applied (SSP's ssc:LinearTransformation, which folds them in already)."""
     source: str                                # "instance.variable" (an output)
     target: str                                # "instance.variable" (an input)
     gain: float = 1.0
     offset: float = 0.0
+    fmu_units: bool = False
 
 
 @dataclass(frozen=True)
