@@ -101,10 +101,11 @@ def check(path, role: str, ports: dict[str, str], v_base=None, i_base=None,
     from harness.scenario.verify import read_fmu, unit_of
 
     report = Report()
-    md = read_fmu(path)              # FMI 2.0, CS, binary: a UserError (exit 2) otherwise
+    md = read_fmu(path)              # FMI 2.0/3.0, CS, binary: a UserError (exit 2) otherwise
+    platform = "x86_64-linux" if md.fmiVersion == "3.0" else "linux64"
     report.ok(f"FMI {md.fmiVersion}, co-simulation (modelIdentifier "
-              f"{md.coSimulation.modelIdentifier!r}), linux64 binary")
-    variables = {v.name: v for v in md.modelVariables}
+              f"{md.coSimulation.modelIdentifier!r}), {platform} binary")
+    variables = {v.name: _as_fmi2(v) if md.fmiVersion == "3.0" else v for v in md.modelVariables}
     fmu_inputs = [n for n, v in variables.items() if v.causality == "input"]
     deps = {n: tuple(fmu_inputs) for n, v in variables.items() if v.causality == "output"}
     for unknown in md.outputs:
@@ -224,6 +225,7 @@ def _smoke(report, path, md, role, mapped, variables, ports, v_base, i_base) -> 
     """10 ms on an ideal source: finite outputs, and the exact values where they are known."""
     from fmpy import extract
     from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
 
     def vr(contract_name):
         return variables[mapped.get(contract_name, ports.get(contract_name, contract_name))].valueReference
@@ -238,8 +240,13 @@ def _smoke(report, path, md, role, mapped, variables, ports, v_base, i_base) -> 
     unzip = extract(str(path))
     fmu = None
     try:
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
-                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName="check")
+        if md.fmiVersion == "3.0":
+            fmu = _Fmi3AsFmi2(FMU3Slave(guid=md.guid, unzipDirectory=unzip,
+                                        modelIdentifier=md.coSimulation.modelIdentifier,
+                                        instanceName="check"))
+        else:
+            fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
+                            modelIdentifier=md.coSimulation.modelIdentifier, instanceName="check")
         fmu.instantiate()
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
@@ -290,3 +297,47 @@ def _smoke(report, path, md, role, mapped, variables, ports, v_base, i_base) -> 
         shown = f"N = {n}, " + shown
     report.ok(f"smoke run {SMOKE_TIME * 1e3:g} ms on an ideal source: {shown}")
 
+
+def _as_fmi2(var):
+    """An FMI 3.0 variable with its FMI 2.0 type name (Float64 -> Real, Int32 -> Integer)."""
+    import copy
+
+    from harness.fmu.fmi3 import variable_type
+
+    shown = copy.copy(var)
+    shown.type = variable_type(var.type)
+    return shown
+
+
+class _Fmi3AsFmi2:
+    """fmpy's FMI 3.0 slave with the calls the smoke run makes of an FMI 2.0 one."""
+
+    def __init__(self, slave):
+        self.slave, self.start = slave, 0.0
+
+    def instantiate(self):
+        self.slave.instantiate()
+
+    def setupExperiment(self, startTime=0.0):
+        self.start = startTime
+
+    def enterInitializationMode(self):
+        self.slave.enterInitializationMode(startTime=self.start)
+
+    def exitInitializationMode(self):
+        self.slave.exitInitializationMode()
+
+    def setReal(self, vrs, values):
+        self.slave.setFloat64(vrs, values)
+
+    def getReal(self, vrs):
+        return self.slave.getFloat64(vrs)
+
+    def doStep(self, currentCommunicationPoint, communicationStepSize):
+        self.slave.doStep(currentCommunicationPoint, communicationStepSize)
+
+    def terminate(self):
+        self.slave.terminate()
+
+    def freeInstance(self):
+        self.slave.freeInstance()

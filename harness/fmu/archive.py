@@ -15,6 +15,7 @@ from pathlib import Path
 import fmpy
 from fmpy.model_description import read_model_description
 
+from harness.fmu import fmi3
 from harness.fmu.errors import FmuCheckError, UnknownVariableError
 from harness.fmu.fmi2 import Fmi2Library
 
@@ -64,16 +65,19 @@ def check_fmu(path: Path):
     if not zipfile.is_zipfile(path):
         raise FmuCheckError(f"{path}: not an FMU (not a zip archive)")
     version = _fmi_version(path)
-    if version != "2.0":
-        raise FmuCheckError(
-            f"{path}: FMI version {version}; the master runs FMI 2.0 co-simulation FMUs only")
+    if version not in ("2.0", "3.0"):
+        raise FmuCheckError(f"{path}: FMI version {version}; the master runs FMI 2.0 and FMI 3.0 "
+                            "co-simulation FMUs")
     try:
         md = read_model_description(str(path), validate=False)
     except Exception as exc:  # fmpy raises plain exceptions for broken XML or a missing file
         raise FmuCheckError(f"{path}: cannot read modelDescription.xml: {exc}") from exc
+    if md.fmiVersion == "3.0":
+        fmi3.check_fmi3(path, md)
+        return md
     if md.fmiVersion != "2.0":
-        raise FmuCheckError(
-            f"{path}: FMI version {md.fmiVersion}; the master runs FMI 2.0 co-simulation FMUs only")
+        raise FmuCheckError(f"{path}: FMI version {md.fmiVersion}; the master runs FMI 2.0 and "
+                            "FMI 3.0 co-simulation FMUs")
     if md.coSimulation is None:
         raise FmuCheckError(
             f"{path}: model-exchange only FMU (no <CoSimulation> element); the master needs an "
@@ -97,19 +101,23 @@ class FmuArchive:
     def __init__(self, path: str | Path):
         self.path = Path(path)
         self.model_description = md = check_fmu(self.path)
+        self.fmi_version: str = md.fmiVersion
+        fmi3_fmu = md.fmiVersion == "3.0"
         self.identifier: str = md.coSimulation.modelIdentifier
         self.guid: str = md.guid
         self.can_handle_variable_step: bool = bool(md.coSimulation.canHandleVariableCommunicationStepSize)
         self.only_once_per_process: bool = bool(md.coSimulation.canBeInstantiatedOnlyOncePerProcess)
         #: FMI 2.0 input/output derivatives: fmi2SetRealInputDerivatives has an effect, and
         #: fmi2GetRealOutputDerivatives gives derivatives up to this order
-        self.can_interpolate_inputs: bool = bool(md.coSimulation.canInterpolateInputs)
+        self.can_interpolate_inputs: bool = (not fmi3_fmu
+                                             and bool(md.coSimulation.canInterpolateInputs))
         self.max_output_derivative_order: int = int(md.coSimulation.maxOutputDerivativeOrder or 0)
         self.log_categories: list[str] = [c.name for c in md.logCategories]
         self.variables: dict[str, Variable] = {}
         for i, v in enumerate(md.modelVariables, start=1):
             self.variables[v.name] = Variable(
-                v.name, int(v.valueReference), v.type, v.causality, v.variability,
+                v.name, int(v.valueReference), fmi3.variable_type(v.type) if fmi3_fmu else v.type,
+                v.causality, v.variability,
                 _parse_start(v), v.unit or (v.declaredType.unit if v.declaredType else None), i)
         self.inputs = [n for n, v in self.variables.items() if v.causality == "input"]
         self.outputs = [n for n, v in self.variables.items() if v.causality == "output"]
@@ -125,7 +133,10 @@ class FmuArchive:
         self.unzip_dir = Path(fmpy.extract(str(self.path)))
         # removed at close(), or when the archive is garbage collected without one
         self._cleanup = weakref.finalize(self, shutil.rmtree, str(self.unzip_dir), True)
-        self.library = Fmi2Library(self.unzip_dir / "binaries" / PLATFORM / f"{self.identifier}.so")
+        if fmi3_fmu:    # seen through the FMI 2.0 functions (harness.fmu.fmi3)
+            self.library = Fmi2Library(fmi3.adapter_library(self.unzip_dir, self.identifier))
+        else:
+            self.library = Fmi2Library(self.unzip_dir / "binaries" / PLATFORM / f"{self.identifier}.so")
         self.resource_uri = (self.unzip_dir / "resources").as_uri()
         self.instances = 0
 

@@ -14,6 +14,7 @@ from pathlib import Path
 from fmpy.model_description import read_model_description
 
 from harness.errors import UserError
+from harness.fmu.archive import check_fmu
 from harness.master.system import Component, PortMap
 from harness.scenario import reference as ref
 from harness.scenario.load import LoadedScenario, ScenarioError, _suggest, where
@@ -26,14 +27,18 @@ PU_UNITS = {"p.u.", "pu", "1", ""}
 
 
 def read_fmu(path: Path):
-    """The model description of a usable FMI 2.0 co-simulation FMU with a linux64 binary."""
+    """The model description of a usable co-simulation FMU: FMI 2.0 with a linux64 binary, or
+    FMI 3.0 with an x86_64-linux one."""
     if not path.is_file():
         raise UserError(f"FMU not found: {path}")
     if not zipfile.is_zipfile(path):
         raise UserError(f"{path}: not an FMU (not a zip archive)")
     version = fmi_version(path)
+    if version == "3.0":
+        return check_fmu(path)          # FMI 3.0 co-simulation, checked by harness.fmu.fmi3
     if version != "2.0":
-        raise UserError(f"{path}: FMI {version}; GridSync runs FMI 2.0 co-simulation FMUs")
+        raise UserError(f"{path}: FMI {version}; GridSync runs FMI 2.0 and FMI 3.0 co-simulation "
+                        "FMUs")
     try:
         md = read_model_description(str(path), validate=False)
     except Exception as exc:     # fmpy raises plain exceptions on a broken modelDescription.xml

@@ -25,11 +25,12 @@ def edit_description(fn):
                                else data)
 
 
-@pytest.mark.parametrize("version", ["1.0", "3.0"])
+@pytest.mark.parametrize("version", ["1.0", "4.0"])
 def test_other_fmi_versions_are_refused(fmu, tmp_path, version):
     bad = rewrite(fmu("Gain"), tmp_path / "Gain.fmu", edit_description(
         lambda x: x.replace('fmiVersion="2.0"', f'fmiVersion="{version}"')))
-    with pytest.raises(FmuCheckError, match=rf"FMI version {version}; the master runs FMI 2.0"):
+    with pytest.raises(FmuCheckError, match=rf"FMI version {version}; the master runs FMI 2.0 "
+                                            "and FMI 3.0"):
         FmuArchive(bad)
 
 

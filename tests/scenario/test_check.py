@@ -70,7 +70,7 @@ def test_network_i0_feedthrough_on_u0_is_a_misfit(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("kwargs, message", [({"cosim": False}, "model-exchange-only"),
-                                             ({"fmi_version": "3.0"}, "FMI 3.0"),
+                                             ({"fmi_version": "1.0"}, "FMI 1.0"),
                                              ({"binary": False}, "no linux64 binary")])
 def test_unusable_fmu_exits_2(tmp_path, capsys, kwargs, message):
     path = fake_fmu(tmp_path / "x.fmu", [("u_re", "input")], **kwargs)

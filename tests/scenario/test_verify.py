@@ -46,8 +46,8 @@ def test_missing_fmu(tmp_path):
 
 @pytest.mark.parametrize("kind, kwargs, message", [
     ("me", {"cosim": False}, "model-exchange-only FMU"),
-    ("fmi1", {"fmi_version": "1.0"}, "FMI 1.0; GridSync runs FMI 2.0"),
-    ("fmi3", {"fmi_version": "3.0"}, "FMI 3.0; GridSync runs FMI 2.0"),
+    ("fmi1", {"fmi_version": "1.0"}, "FMI 1.0; GridSync runs FMI 2.0 and FMI 3.0"),
+    ("fmi4", {"fmi_version": "4.0"}, "FMI 4.0; GridSync runs FMI 2.0 and FMI 3.0"),
     ("nobin", {"binary": False}, r"no linux64 binary \(binaries/linux64/m.so missing\)"),
 ])
 def test_unusable_fmus(tmp_path, kind, kwargs, message):
