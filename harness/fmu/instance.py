@@ -48,8 +48,14 @@ class Instance:
             drop_callbacks(self._env)
             err = self.error(3, "fmi2Instantiate")
             if type(err) is FmuCallError:    # not a crashed host: name the FMU file and its GUID
+                messages = self._relevant()
+                if isolated and any("undefined symbol: _Py" in m or "undefined symbol: Py" in m
+                                    for m in messages):
+                    messages.append("the FMU embeds a Python interpreter (e.g. built with "
+                                    "pythonfmu) and needs the Python runtime of the importing "
+                                    "process: run it with isolation = \"none\"")
                 err = FmuCallError(f"{name} ({archive.path}, GUID {archive.guid})",
-                                   "fmi2Instantiate", 3, self._relevant())
+                                   "fmi2Instantiate", 3, messages)
             raise err
         if not isolated:
             archive.instances += 1

@@ -347,10 +347,11 @@ FMU_VARIANTS = {
         "model-exchange-only"),
     "fmi-1.0": (lambda s, d: rewrite(s, d, md=lambda t: t.replace('fmiVersion="2.0"',
                                                                    'fmiVersion="1.0"')),
-                "FMI 1.0; GridSync runs FMI 2.0"),
+                "FMI 1.0; GridSync runs FMI 2.0 and FMI 3.0"),
+    # an FMI 2.0 description relabelled 3.0 (FMI 3.0 FMUs themselves are accepted)
     "fmi-3.0": (lambda s, d: rewrite(s, d, md=lambda t: t.replace('fmiVersion="2.0"',
                                                                    'fmiVersion="3.0"')),
-                "FMI 3.0; GridSync runs FMI 2.0"),
+                "says FMI 3.0 but is not a valid FMI 3.0 description"),
 }
 #: where each base names an FMU: (key path, which committed FMU, instance name)
 FMU_KEYS = {
