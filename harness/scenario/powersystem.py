@@ -392,22 +392,27 @@ def _initial_angles(power: PowerSystem) -> list[float]:
 
 def converter_component(conv: Converter, data: ConverterData, folder: Path, delta0: float,
                         s_base_mva: float) -> Component:
-    """A converter instance: reference parameters renamed through `ports`, SI scaling of ports."""
+    """A converter instance: reference parameters renamed through `ports` (converted by
+    `parameter_units`), SI scaling and declared conventions of ports (`conventions`)."""
+    from harness.scenario.conventions import parameter_value, port_scale
+
     rename = dict(conv.ports)
-    params = {rename.get(k, ref.VSC.get(k, k)): v for k, v in data.parameters.items()}
+    pu = conv.parameter_units
+
+    def vendor(k, v):
+        return parameter_value(k, v, pu.get(k), conv.units, s_base_mva) if k in pu else v
+
+    params = {rename.get(k, ref.VSC.get(k, k)): vendor(ref.VSC.get(k, k), v)
+              for k, v in data.parameters.items()}
     params[rename.get("delta0", "delta0")] = delta0
-    params.update(conv.parameters)
+    # `parameters` by FMU name as given; a reference name listed in parameter_units is p.u.
+    params.update({(rename.get(k, k) if k in pu else k): vendor(k, v)
+                   for k, v in conv.parameters.items()})
     ports: dict[str, PortMap] = {}
     contract = ref.CONVERTER_INPUTS + ref.CONVERTER_OUTPUTS + ref.CONVERTER_MONITORS
     for name in contract:
         fmu_name = rename.get(name, name)
-        scale = 1.0
-        if conv.units is not None:
-            dim = ref.PORT_DIMENSION.get(name)
-            if dim == "voltage":
-                scale = 1.0 / conv.units.v_base
-            elif dim == "current":
-                scale = 1.0 / conv.units.current_base(s_base_mva * 1e6)
+        scale = port_scale(name, conv.units, conv.convention, conv.conjugate, s_base_mva)
         if fmu_name != name or scale != 1.0:
             ports[name] = PortMap(fmu_name, scale)
     return Component(conv.name, resolve(folder, conv.fmu, ref.fmu_folder() / "VSC.fmu"), params,

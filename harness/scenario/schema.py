@@ -10,6 +10,8 @@ from typing import Annotated, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from harness.scenario.conventions import PARAMETER_UNITS
+
 Scalar = Union[bool, int, float]          # bool first: TOML booleans stay booleans
 ParameterValue = Union[bool, int, float]
 
@@ -127,6 +129,8 @@ class Units(_Table):
     i_base: Positive | None = None               # A: its current signal at 1 p.u.
     s_base: Positive | None = None               # VA: i_base from v_base (default: system base)
     phasor: Literal["peak", "rms"] = "peak"      # amplitude-invariant (S = 3/2 V I) or rms (S = 3 V I)
+    #: what v_base measures: a phase-to-neutral or a phase-to-phase voltage (i_base from s_base)
+    voltage: Literal["phase-to-neutral", "phase-to-phase"] = "phase-to-neutral"
 
     @model_validator(mode="after")
     def _current_base(self) -> "Units":
@@ -135,11 +139,13 @@ class Units(_Table):
         return self
 
     def current_base(self, system_s_base_va: float) -> float:
-        """A at 1 p.u.: `i_base`, or S / (3/2 V) for peak and S / (3 V) for rms phasors."""
+        """A at 1 p.u.: `i_base`, or S / (3/2 V) for peak and S / (3 V) for rms phasors, with
+        V the phase-to-neutral voltage (v_base / sqrt(3) for a phase-to-phase v_base)."""
         if self.i_base is not None:
             return self.i_base
         s = self.s_base if self.s_base is not None else system_s_base_va
-        return s / ((1.5 if self.phasor == "peak" else 3.0) * self.v_base)
+        v_phase = self.v_base / (3 ** 0.5 if self.voltage == "phase-to-phase" else 1.0)
+        return s / ((1.5 if self.phasor == "peak" else 3.0) * v_phase)
 
 
 class Converter(_Table):
@@ -158,6 +164,15 @@ class Converter(_Table):
     parameters: dict[str, ParameterValue] = {}
     ports: dict[str, str] = {}                   # contract name -> FMU name (ports, parameters)
     units: Units | None = None
+    #: direction of the current ports: "generator" (out of the converter) or "load" (into it)
+    convention: Literal["generator", "load"] = "generator"
+    #: true: the FMU's phasor ports carry conjugate phasors (imaginary parts of opposite sign)
+    conjugate: bool = False
+    #: reference parameter name -> the vendor's unit of it (A, kA, V, kV, 1/V, 1/kV); the front
+    #: end converts the p.u. value with the bases of `units`
+    parameter_units: dict[str, str] = {}
+    #: "off": `cosim run` does not probe this converter's conventions and scaling before running
+    checks: Literal["on", "off"] = "on"
 
     @model_validator(mode="after")
     def _rating(self) -> "Converter":
@@ -166,6 +181,13 @@ class Converter(_Table):
         if isinstance(self.sync_method, int) and not 0 <= self.sync_method <= 5:
             raise ValueError(f"sync_method must be 0..5 or one of {', '.join(SYNC_METHODS)}; "
                              f"got {self.sync_method}")
+        for name, unit in self.parameter_units.items():
+            if unit not in PARAMETER_UNITS:
+                raise ValueError(f"parameter_units.{name} = {unit!r}: expected one of "
+                                 f"{', '.join(PARAMETER_UNITS)}")
+        if self.parameter_units and self.units is None:
+            raise ValueError("parameter_units needs units = { v_base = ..., ... }: the bases "
+                             "its conversions use")
         return self
 
     @property

@@ -1,0 +1,58 @@
+"""A vendor converter's declared conventions and units -> port scales and parameter values.
+
+The contract (DESIGN section 3) is p.u. on the system base, generator convention, phasors
+``re + j im`` in the grid frame. A vendor FMU may differ in three declared ways, all undone by
+``contract = fmu_value * scale`` on its ports (`harness.master.system.PortMap`):
+
+- `units`: SI signals, p.u. = value / base (voltage ports `u_*`, `a_hat`; current ports `i_*`);
+- `convention = "load"`: its terminal current ``i_re, i_im`` is positive into the converter
+  (scale -1 on both); its references keep their meaning (i_d > 0 generates), so its monitors
+  `i_d`, `i_q` are not flipped;
+- `conjugate = true`: its phasor ports carry ``re - j im`` (scale -1 on `u_im`, `i_im`).
+
+`parameter_units` converts the p.u. parameters the front end sets (on the system base) into the
+vendor's units with the same bases as the ports.
+"""
+from __future__ import annotations
+
+from harness.scenario import reference as ref
+
+#: vendor unit of a parameter -> (dimension, exponent of the base, factor to V or A)
+PARAMETER_UNITS = {
+    "A": ("current", 1, 1.0), "kA": ("current", 1, 1e3), "mA": ("current", 1, 1e-3),
+    "V": ("voltage", 1, 1.0), "kV": ("voltage", 1, 1e3), "mV": ("voltage", 1, 1e-3),
+    "1/V": ("voltage", -1, 1.0), "1/kV": ("voltage", -1, 1e3),
+    "1/A": ("current", -1, 1.0), "1/kA": ("current", -1, 1e3),
+}
+#: phasor ports whose sign the conventions flip
+CURRENT_PHASOR = ("i_re", "i_im")
+IMAGINARY = ("u_im", "i_im")
+
+
+def bases(units, s_base_mva: float) -> dict[str, float]:
+    """V and A at 1 p.u. of the vendor's signals (1.0 each without `units`)."""
+    if units is None:
+        return {"voltage": 1.0, "current": 1.0}
+    return {"voltage": units.v_base, "current": units.current_base(s_base_mva * 1e6)}
+
+
+def port_scale(contract: str, units, convention: str, conjugate: bool, s_base_mva: float) -> float:
+    """``contract = fmu_value * scale`` for one contract port."""
+    scale = 1.0
+    dim = ref.PORT_DIMENSION.get(contract)
+    if units is not None and dim is not None:
+        scale = 1.0 / bases(units, s_base_mva)[dim]
+    if convention == "load" and contract in CURRENT_PHASOR:
+        scale = -scale
+    if conjugate and contract in IMAGINARY:
+        scale = -scale
+    return scale
+
+
+def parameter_value(name: str, value: float, unit: str | None, units, s_base_mva: float) -> float:
+    """A p.u. parameter value in the vendor's `unit` (unchanged without one)."""
+    if unit is None:
+        return value
+    dim, power, factor = PARAMETER_UNITS[unit]
+    base = bases(units, s_base_mva)[dim] / factor
+    return value * base ** power
