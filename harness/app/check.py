@@ -3,14 +3,18 @@
 Says whether an FMU fits a GridSync role (DESIGN section 3): FMI 2.0, co-simulation, a linux64
 binary, the contract's ports after mapping (present, causality, the direct feedthrough the
 master's evaluation order needs), the parameters the power-system front end sets, and a short
-smoke run (10 ms) on an ideal source. Exit status 0 when it fits, 1 on a misfit, 2 when the FMU
-cannot be read.
+smoke run (10 ms) on an ideal source. A converter is then probed for its conventions and scaling
+(`harness.probe.conventions`) against what is declared on the command line or, with
+`--scenario`, in a scenario's converter; `--report DIR` writes its datasheet
+(`harness.probe.datasheet`). Exit status 0 when it fits, 1 on a misfit or a mismatch of the
+declared conventions, 2 when the FMU or the declaration cannot be read.
 """
 from __future__ import annotations
 
 import math
 import re
 import shutil
+from pathlib import Path
 from dataclasses import dataclass, field
 
 from harness.errors import UserError
@@ -36,7 +40,27 @@ def add_arguments(parser) -> None:
                         help="V at 1 p.u. of the FMU's voltage signals (SI FMUs, smoke run)")
     parser.add_argument("--i-base", type=float, default=None,
                         help="A at 1 p.u. of the FMU's current signals (SI FMUs, smoke run)")
+    parser.add_argument("--s-base", type=float, default=None,
+                        help="VA: the current base from --v-base as in the scenario's units "
+                             "(with --phasor, --voltage)")
+    parser.add_argument("--phasor", choices=("peak", "rms"), default=None)
+    parser.add_argument("--voltage", choices=("phase-to-neutral", "phase-to-phase"), default=None)
+    parser.add_argument("--convention", choices=("generator", "load"), default=None,
+                        help="declared direction of the current ports (default generator)")
+    parser.add_argument("--conjugate", choices=("true", "false"), default=None,
+                        help="declared: the phasor ports carry conjugate phasors")
+    parser.add_argument("--parameter-units", nargs="*", default=[], metavar="PARAMETER=UNIT",
+                        help="vendor units of reference parameters, e.g. iq_fault=A kp=1/V")
+    parser.add_argument("--scenario", type=Path, default=None,
+                        help="take the declaration (ports, units, conventions) from this "
+                             "scenario's converter that uses the FMU")
+    parser.add_argument("--converter", default=None,
+                        help="with --scenario: the converter's name (when several use the FMU)")
+    parser.add_argument("--report", type=Path, default=None, metavar="DIR",
+                        help="converter role: probe it and write its datasheet into DIR")
     parser.add_argument("--no-smoke", action="store_true", help="skip the smoke run")
+    parser.add_argument("--no-probe", action="store_true",
+                        help="skip the conventions and scaling probes")
 
 
 @dataclass
@@ -69,16 +93,51 @@ def parse_ports(items: list[str]) -> dict[str, str]:
 
 def run(args) -> int:
     from pathlib import Path
-    report = check(Path(args.fmu), args.role, parse_ports(args.ports), args.v_base, args.i_base,
-                   smoke=not args.no_smoke)
-    print(f"{args.fmu}: role {args.role}")
+
+    from harness.app.vendor import declaration
+    path = Path(args.fmu)
+    decl = declaration(args, path)
+    v_base, i_base = decl.bases()
+    report = check(path, args.role, decl.ports, v_base, i_base, smoke=not args.no_smoke)
+    mismatches = 0
+    if args.role == "converter" and not report.misfits and not args.no_probe:
+        mismatches = probe(report, path, decl)
+    print(f"{args.fmu}: role {args.role}" + (f" ({decl.source})" if decl.source else ""))
     print("\n".join(report.lines))
     if report.misfits:
-        print(f"does not fit the {args.role} role: {report.misfits} problem(s)")
+        if mismatches:
+            print(f"the declared conventions or scaling do not match the FMU: {mismatches} "
+                  "mismatch(es); fix the keys above")
+        else:
+            print(f"does not fit the {args.role} role: {report.misfits} problem(s)")
         return 1
+    if args.report is not None:
+        if args.role != "converter":
+            raise UserError("--report: a datasheet is written for the converter role only")
+        from harness.app.vendor import write_datasheet
+        written = write_datasheet(path, decl, args.report)
+        print(f"datasheet: {written}")
     extra = f" ({report.warnings} warning(s))" if report.warnings else ""
     print(f"fits the {args.role} role{extra}")
     return 0
+
+
+def probe(report: Report, path, decl) -> int:
+    """Conventions and scaling on an ideal source; the number of mismatches (also misfits)."""
+    from harness.app.vendor import infer_declared
+    inferred = infer_declared(path, decl)
+    if inferred is None:
+        report.warn("conventions and scaling not probed: SI ports need --v-base and a current "
+                    "base (--i-base or --s-base)")
+        return 0
+    for f in inferred.findings:
+        if f.ok:
+            report.ok(f.text)
+        elif f.ok is None:
+            report.warn(f.text)
+        else:
+            report.fail(f"{f.text}; fix: {f.fix}" + decl.cli_hint(f.fix))
+    return len(inferred.mismatches)
 
 
 def _array_size(names) -> int:

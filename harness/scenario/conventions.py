@@ -56,3 +56,41 @@ def parameter_value(name: str, value: float, unit: str | None, units, s_base_mva
     dim, power, factor = PARAMETER_UNITS[unit]
     base = bases(units, s_base_mva)[dim] / factor
     return value * base ** power
+
+
+def vendor_parameters(values: dict, rename: dict[str, str], parameter_units: dict[str, str],
+                      units, s_base_mva: float, *, reference_names: bool) -> dict:
+    """Parameter values for the FMU. `reference_names`: keys are reference parameters in p.u.
+    (the front end's); otherwise FMU names as given, except the reference names listed in
+    `parameter_units`, which are p.u. and converted."""
+    out = {}
+    for k, v in values.items():
+        if reference_names or k in parameter_units:
+            unit = parameter_units.get(k)
+            out[rename.get(k, k)] = v if unit is None else \
+                parameter_value(k, v, unit, units, s_base_mva)
+        else:
+            out[k] = v
+    return out
+
+
+#: reference parameters a probe sets (p.u. on the system base, angles in rad)
+PROBED_PARAMETERS = ("id_normal", "iq_normal", "id_fault", "iq_fault", "I_max", "kp", "ki",
+                     "delta0", "x0", "sync_method")
+
+
+def settable(rename: dict[str, str], parameter_units: dict[str, str], units,
+             s_base_mva: float) -> dict[str, tuple[str, float]]:
+    """Reference parameter -> (FMU name, factor from p.u. to the vendor's unit)."""
+    return {name: (rename.get(name, name),
+                   parameter_value(name, 1.0, parameter_units.get(name), units, s_base_mva))
+            for name in PROBED_PARAMETERS}
+
+
+def declared(units, convention: str, conjugate: bool, s_base_mva: float):
+    """What a converter declares, for `harness.probe.conventions.infer`."""
+    from harness.probe.conventions import Declared
+    if units is None:
+        return Declared(convention, conjugate, {}, None)
+    given = units.model_dump(exclude_defaults=False)
+    return Declared(convention, conjugate, given, units.current_base(s_base_mva * 1e6))

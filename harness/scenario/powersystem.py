@@ -394,20 +394,15 @@ def converter_component(conv: Converter, data: ConverterData, folder: Path, delt
                         s_base_mva: float) -> Component:
     """A converter instance: reference parameters renamed through `ports` (converted by
     `parameter_units`), SI scaling and declared conventions of ports (`conventions`)."""
-    from harness.scenario.conventions import parameter_value, port_scale
+    from harness.scenario.conventions import port_scale, vendor_parameters
 
     rename = dict(conv.ports)
-    pu = conv.parameter_units
-
-    def vendor(k, v):
-        return parameter_value(k, v, pu.get(k), conv.units, s_base_mva) if k in pu else v
-
-    params = {rename.get(k, ref.VSC.get(k, k)): vendor(ref.VSC.get(k, k), v)
-              for k, v in data.parameters.items()}
+    params = vendor_parameters({ref.VSC.get(k, k): v for k, v in data.parameters.items()},
+                               rename, conv.parameter_units, conv.units, s_base_mva,
+                               reference_names=True)
     params[rename.get("delta0", "delta0")] = delta0
-    # `parameters` by FMU name as given; a reference name listed in parameter_units is p.u.
-    params.update({(rename.get(k, k) if k in pu else k): vendor(k, v)
-                   for k, v in conv.parameters.items()})
+    params.update(vendor_parameters(conv.parameters, rename, conv.parameter_units, conv.units,
+                                    s_base_mva, reference_names=False))
     ports: dict[str, PortMap] = {}
     contract = ref.CONVERTER_INPUTS + ref.CONVERTER_OUTPUTS + ref.CONVERTER_MONITORS
     for name in contract:

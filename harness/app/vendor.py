@@ -1,0 +1,171 @@
+"""A vendor converter's declaration (ports, units, conventions), from the command line or a
+scenario's converter, turned into what the probes drive: the test-bench `Target` with the same
+port scales and parameter conversions as a run (`harness.scenario.conventions`)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from harness.errors import UserError
+from harness.master.system import PortMap
+from harness.scenario import reference as ref
+
+#: the probes are the same for a run's system base; a command-line check without --scenario
+#: needs one only where the current base comes from s_base (it is given there)
+DEFAULT_S_BASE_MVA = 1.0
+
+
+@dataclass(frozen=True)
+class Declaration:
+    ports: dict[str, str] = field(default_factory=dict)
+    units: object | None = None                      # harness.scenario.schema.Units
+    convention: str = "generator"
+    conjugate: bool = False
+    parameter_units: dict[str, str] = field(default_factory=dict)
+    parameters: dict = field(default_factory=dict)   # the converter's `parameters` table
+    s_base_mva: float = DEFAULT_S_BASE_MVA
+    source: str = ""                                 # where it was declared
+    from_scenario: bool = False
+
+    def bases(self) -> tuple[float | None, float | None]:
+        if self.units is None:
+            return None, None
+        return self.units.v_base, self.units.current_base(self.s_base_mva * 1e6)
+
+    def cli_hint(self, fix: str | None) -> str:
+        if self.from_scenario or not fix:
+            return ""
+        if fix.startswith("convention"):
+            return f" (--convention {fix.split('=')[1].strip().strip(chr(34))})"
+        if fix.startswith("conjugate"):
+            return f" (--conjugate {fix.split('=')[1].strip()})"
+        if fix.startswith("units.phasor"):
+            return f" (--phasor {fix.split('=')[1].split()[0].strip(chr(34))})"
+        if fix.startswith("units.voltage"):
+            return f" (--voltage {fix.split('=')[1].split()[0].strip(chr(34))})"
+        if fix.startswith("units.i_base"):
+            return f" (--i-base {fix.split('=')[1].split()[0]})"
+        return ""
+
+
+def declaration(args, fmu: Path) -> Declaration:
+    """The declaration of `cosim check`'s arguments (or its `--scenario`'s converter)."""
+    from harness.app.check import parse_ports
+    from harness.scenario.schema import Units
+
+    cli_ports = parse_ports(args.ports)
+    pu = {}
+    for item in args.parameter_units:
+        if "=" not in item:
+            raise UserError(f"--parameter-units {item!r}: expected PARAMETER=UNIT, e.g. iq_fault=A")
+        k, v = item.split("=", 1)
+        pu[k.strip()] = v.strip()
+    if args.scenario is not None:
+        decl = _from_scenario(args.scenario, args.converter, fmu)
+        return Declaration({**decl.ports, **cli_ports}, decl.units, args.convention or decl.convention,
+                           decl.conjugate if args.conjugate is None else args.conjugate == "true",
+                           {**decl.parameter_units, **pu}, decl.parameters, decl.s_base_mva,
+                           decl.source, True)
+    if args.i_base is not None and args.s_base is not None:
+        raise UserError("give --i-base or --s-base, not both")
+    units = None
+    if args.v_base is not None:
+        if args.i_base is None and args.s_base is None:
+            raise UserError("--v-base needs a current base: --i-base (A) or --s-base (VA)")
+        from pydantic import ValidationError
+        keys = {"v_base": args.v_base, "i_base": args.i_base, "s_base": args.s_base,
+                "phasor": args.phasor, "voltage": args.voltage}
+        try:
+            units = Units(**{k: v for k, v in keys.items() if v is not None})
+        except ValidationError as exc:
+            raise UserError(f"--v-base/--i-base/--s-base: {exc.errors()[0]['msg']}") from None
+    elif args.i_base is not None or args.s_base is not None:
+        raise UserError("--i-base/--s-base need --v-base (the voltage base)")
+    from harness.scenario.conventions import PARAMETER_UNITS
+    for k, v in pu.items():
+        if v not in PARAMETER_UNITS:
+            raise UserError(f"--parameter-units {k}={v}: expected one of {', '.join(PARAMETER_UNITS)}")
+    if pu and units is None:
+        raise UserError("--parameter-units needs --v-base and a current base")
+    s_base = (args.s_base / 1e6) if args.s_base else DEFAULT_S_BASE_MVA
+    return Declaration(cli_ports, units, args.convention or "generator", args.conjugate == "true",
+                       pu, {}, s_base, "declared on the command line", False)
+
+
+def _from_scenario(path: Path, name: str | None, fmu: Path) -> Declaration:
+    from harness.scenario.load import load
+    from harness.scenario.powersystem import resolve
+
+    loaded = load(path)
+    convs = loaded.model.converters
+    if name is not None:
+        match = [c for c in convs if c.name == name]
+        if not match:
+            raise UserError(f"{path}: no converter {name!r}; converters are "
+                            f"{', '.join(c.name for c in convs) or 'none'}")
+    else:
+        match = [c for c in convs if c.fmu is not None and
+                 resolve(loaded.folder, c.fmu, Path()).resolve() == fmu.resolve()]
+        if len(match) != 1:
+            what = "no converter uses" if not match else "several converters use"
+            raise UserError(f"{path}: {what} {fmu}; name one with --converter "
+                            f"({', '.join(c.name for c in convs) or 'none'})")
+    conv = match[0]
+    return Declaration(dict(conv.ports), conv.units, conv.convention, conv.conjugate,
+                       dict(conv.parameter_units), dict(conv.parameters),
+                       loaded.model.system.s_base_mva,
+                       f"declared in {path}, converter {conv.name!r}", True)
+
+
+def target(fmu: Path, decl: Declaration):
+    """The test-bench target: port scales (declared conventions, units and the FMU's declared
+    kV/kA units, as `harness.scenario.verify` folds them in) and parameters as a run sets them."""
+    from harness.probe.bench import Target
+    from harness.scenario.conventions import port_scale, settable, vendor_parameters
+    from harness.scenario.verify import SI_UNITS, read_fmu, unit_of
+
+    variables = {v.name: v for v in read_fmu(fmu).modelVariables}
+    ports = {}
+    for c in ref.CONVERTER_INPUTS + ref.CONVERTER_OUTPUTS + ref.CONVERTER_MONITORS:
+        name = decl.ports.get(c, c)
+        scale = port_scale(c, decl.units, decl.convention, decl.conjugate, decl.s_base_mva)
+        var = variables.get(name)
+        si = SI_UNITS.get(unit_of(var) or "") if var is not None else None
+        if decl.units is not None and si is not None and c in ref.PORT_DIMENSION:
+            scale *= si[1]
+        ports[c] = PortMap(name, scale)
+    params = vendor_parameters(decl.parameters, decl.ports, decl.parameter_units, decl.units,
+                               decl.s_base_mva, reference_names=False)
+    return Target(fmu, ports, params,
+                  settable(decl.ports, decl.parameter_units, decl.units, decl.s_base_mva))
+
+
+def _needs_bases(fmu: Path, decl: Declaration) -> bool:
+    from harness.scenario.verify import SI_UNITS, read_fmu, unit_of
+    variables = {v.name: v for v in read_fmu(fmu).modelVariables}
+    return decl.units is None and any(
+        SI_UNITS.get(unit_of(variables[n]) or "") for c in ref.PORT_DIMENSION
+        if (n := decl.ports.get(c, c)) in variables)
+
+
+def infer_declared(fmu: Path, decl: Declaration):
+    """The inferred conventions against the declaration; None when SI ports lack their bases."""
+    from harness.probe.bench import Bench
+    from harness.probe.conventions import infer
+    from harness.scenario.conventions import declared
+
+    if _needs_bases(fmu, decl):
+        return None
+    with Bench(target(fmu, decl)) as bench:
+        return infer(bench, declared(decl.units, decl.convention, decl.conjugate, decl.s_base_mva))
+
+
+def write_datasheet(fmu: Path, decl: Declaration, folder: Path) -> Path:
+    from harness.probe.datasheet import characterize, write
+    from harness.probe.bench import Bench
+
+    if _needs_bases(fmu, decl):
+        raise UserError("--report: SI ports need --v-base and a current base")
+    with Bench(target(fmu, decl)) as bench:
+        sheet = characterize(bench, fmu, declared_text=decl.source or "declared on the command line")
+    return write(sheet, folder)

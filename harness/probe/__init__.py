@@ -1,0 +1,1 @@
+"""Probing a converter FMU on a test bench: its conventions and scaling, and a datasheet."""

@@ -1,0 +1,178 @@
+"""A converter FMU alone on a test bench: an ideal or Thevenin source drives its terminal.
+
+The bench talks contract values (p.u., generator convention, grid-frame phasors) through the
+port maps the run would use (`harness.master.system.PortMap`), so a probe sees the converter
+exactly as the master will. Each `run` is a fresh instance from t = 0, started at rest on the
+source's initial voltage (``delta0`` = its angle, ``x0`` = 0, where the FMU has them).
+Thevenin source: ``U = E + Z I`` (I flows out of the converter into the source, DESIGN
+section 2); converters whose current depends directly on their voltage are iterated to a fixed
+point at each communication point.
+"""
+from __future__ import annotations
+
+import cmath
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from harness.errors import UserError
+from harness.fmu.archive import FmuStore
+from harness.fmu.errors import FmuCallError, FmuCheckError
+from harness.fmu.instance import Instance
+from harness.master.system import PortMap
+
+STEP = 50e-6                    # s, the scenarios' default communication step
+MONITORS = ("f_pll", "delta", "u_d", "u_q", "u_mag", "i_d", "i_q", "frt")
+
+
+class ProbeError(UserError):
+    """The FMU failed on the test bench."""
+
+
+@dataclass(frozen=True)
+class Target:
+    """A converter FMU as the run would see it."""
+    fmu: Path
+    ports: dict[str, PortMap] = field(default_factory=dict)     # contract -> FMU port
+    #: FMU parameters set as given (FMU names, vendor units), before the probe's own
+    parameters: dict[str, float | int | bool] = field(default_factory=dict)
+    #: reference parameter -> (FMU name, factor: vendor value = p.u. value * factor)
+    settable: dict[str, tuple[str, float]] = field(default_factory=dict)
+
+    def key(self) -> tuple:
+        p = Path(self.fmu).resolve()
+        stat = p.stat() if p.is_file() else None
+        return (str(p), stat and (stat.st_size, stat.st_mtime_ns),
+                tuple(sorted(self.ports.items())), tuple(sorted(self.parameters.items())),
+                tuple(sorted(self.settable.items())))
+
+
+@dataclass
+class Trace:
+    """Sampled contract values of one run (arrays over `time`)."""
+    time: np.ndarray
+    u: np.ndarray                                  # complex terminal voltage
+    i: np.ndarray                                  # complex current
+    monitors: dict[str, np.ndarray]
+
+    def has(self, name: str) -> bool:
+        return name in self.monitors
+
+
+class Bench:
+    """Opens the FMU once; `run` drives a fresh instance."""
+
+    def __init__(self, target: Target, step: float = STEP):
+        self.target, self.step = target, step
+        self.store = FmuStore()
+        try:
+            self.archive = self.store.open(target.fmu)
+        except FmuCheckError as exc:
+            raise ProbeError(str(exc)) from None
+        self.vars = self.archive.variables
+        self.ports = {c: target.ports.get(c, PortMap(c)) for c in
+                      ("u_re", "u_im", "i_re", "i_im", *MONITORS)}
+        self.monitors = tuple(c for c in MONITORS if self.ports[c].fmu_name in self.vars
+                              and self.vars[self.ports[c].fmu_name].causality == "output")
+        for c in ("u_re", "u_im", "i_re", "i_im"):
+            if self.ports[c].fmu_name not in self.vars:
+                raise ProbeError(f"{self.archive.label}: no {c!r} port "
+                                 f"({self.ports[c].fmu_name!r}) to probe")
+        deps = self.archive.output_dependencies
+        self.feedthrough = any(deps.get(self.ports[c].fmu_name) for c in ("i_re", "i_im"))
+
+    def can_set(self, name: str) -> bool:
+        entry = self.target.settable.get(name)
+        return entry is not None and entry[0] in self.vars
+
+    def close(self) -> None:
+        self.store.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def run(self, duration: float, source: Callable[[float], complex], *,
+            settings: dict[str, float] | None = None, z: complex = 0j) -> Trace:
+        """Drive the converter for `duration` s; `source(t)` is E (p.u.), `z` the Thevenin
+        impedance, `settings` reference parameters in p.u. (where the FMU has them)."""
+        steps = int(round(duration / self.step))
+        v = self.vars
+        port = {c: (v[pm.fmu_name], pm) for c, pm in self.ports.items() if pm.fmu_name in v}
+        inst = Instance(self.archive, "probe")
+        try:
+            return self._run(inst, steps, source, dict(settings or {}), z, port)
+        except FmuCallError as exc:
+            raise ProbeError(f"{self.archive.label} failed on the test bench: {exc}") from None
+        finally:
+            inst.close()
+
+    def _run(self, inst, steps, source, settings, z, port) -> Trace:
+        h = self.step
+        e0 = source(0.0)
+        settings.setdefault("delta0", cmath.phase(e0))
+        settings.setdefault("x0", 0.0)
+        inst.setup_experiment(0.0)
+        for name, value in self.target.parameters.items():
+            inst.set(self.vars[name], value)
+        for name, value in settings.items():
+            if self.can_set(name):
+                fmu_name, factor = self.target.settable[name]
+                var = self.vars[fmu_name]
+                inst.set(var, value * factor if var.type == "Real" else value)
+
+        def put(c, value):
+            var, pm = port[c]
+            inst.set(var, (value - pm.offset) / pm.scale)
+
+        def get(c):
+            var, pm = port[c]
+            return inst.get([var])[0] * pm.scale + pm.offset
+
+        def terminal(t):
+            e = source(t)
+            if z == 0:
+                put("u_re", e.real)
+                put("u_im", e.imag)
+                return e, complex(get("i_re"), get("i_im"))
+            u = e
+            for _ in range(1 if not self.feedthrough else 50):
+                put("u_re", u.real)
+                put("u_im", u.imag)
+                i = complex(get("i_re"), get("i_im"))
+                new = e + z * i
+                if abs(new - u) < 1e-12:
+                    break
+                u = new
+            put("u_re", u.real)
+            put("u_im", u.imag)
+            return u, complex(get("i_re"), get("i_im"))
+
+        inst.enter_initialization_mode()
+        terminal(0.0)
+        inst.exit_initialization_mode()
+        time = np.arange(steps + 1) * h
+        us = np.empty(steps + 1, complex)
+        is_ = np.empty(steps + 1, complex)
+        mons = {c: np.empty(steps + 1) for c in self.monitors}
+        for k in range(steps + 1):
+            t = time[k]
+            us[k], is_[k] = terminal(t)
+            for c in self.monitors:
+                mons[c][k] = get(c)
+            if k < steps:
+                inst.do_step(t, h)
+        bad = [c for c, a in (("i", is_), *mons.items()) if not np.all(np.isfinite(a))]
+        if bad:
+            raise ProbeError(f"{self.archive.label}: non-finite {', '.join(bad)} on the test bench")
+        return Trace(time, us, is_, mons)
+
+
+def rotating(magnitude: float = 1.0, df: float = 0.0, phase: float = 0.0):
+    """An ideal source ``|E| e^{j(2 pi df t + phase)}`` (df in Hz against the grid frame)."""
+    return lambda t: cmath.rect(magnitude, 2 * math.pi * df * t + phase)
