@@ -75,6 +75,7 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
     import pandas as pd
 
     from harness.analysis.verdicts import assess, describe
+    from harness.app.precheck import precheck
     from harness.master.engine import Master
     from harness.results.figures import figures
     from harness.results.summary import write_summary
@@ -85,6 +86,7 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     compiled = check_system(loaded, compile_scenario(loaded))
+    compiled, timings["precheck_s"] = precheck(loaded, compiled)
     for note in compiled.notes:
         say(note)
     timings["compile_s"] = time.perf_counter() - t0

@@ -1,0 +1,68 @@
+"""Before a run: probe every vendor converter's conventions and scaling as the run will drive it.
+
+The reference `fmus/VSC.fmu` is the contract and is not probed. A vendor converter is driven on
+an ideal source through exactly the port maps and parameters of the compiled system
+(`harness.probe.conventions`); a mismatch with its declaration stops the run (a `ScenarioError`,
+exit status 2) naming the converter and the key to fix. Each distinct FMU + ports + parameters
+is probed once per process (a sweep repeats the same converters). `checks = "off"` skips a
+converter, with a note in the run's summary.
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+from harness.scenario import reference as ref
+from harness.scenario.load import LoadedScenario, ScenarioError, where
+from harness.scenario.powersystem import Compiled
+
+_CACHE: dict[tuple, object] = {}
+
+
+def _is_reference(fmu: Path) -> bool:
+    try:
+        return Path(fmu).resolve() == (ref.fmu_folder() / "VSC.fmu").resolve()
+    except OSError:
+        return False
+
+
+def precheck(loaded: LoadedScenario, compiled: Compiled) -> tuple[Compiled, float]:
+    """The compiled scenario with notes for unprobed converters, and the seconds the probes took."""
+    from harness.probe.bench import Bench, Target
+    from harness.probe.conventions import infer
+    from harness.scenario.conventions import declared, settable
+
+    sc = loaded.model
+    comps = {c.name: c for c in compiled.system.components}
+    notes, problems, t0 = [], [], time.perf_counter()
+    for i, conv in enumerate(sc.converters):
+        comp = comps.get(conv.name)
+        if comp is None or _is_reference(comp.fmu):
+            continue
+        if conv.checks == "off":
+            notes.append(f"converter {conv.name!r}: conventions and scaling not probed "
+                         f"(checks = \"off\"); the run trusts its declaration")
+            continue
+        s_base = sc.system.s_base_mva
+        table = settable(conv.ports, conv.parameter_units, conv.units, s_base)
+        probed = {fmu_name for fmu_name, _ in table.values()}
+        target = Target(comp.fmu, dict(comp.ports),
+                        {k: v for k, v in comp.parameters.items() if k not in probed}, table)
+        key = target.key() + (conv.convention, conv.conjugate)
+        if key not in _CACHE:
+            with Bench(target) as bench:
+                _CACHE[key] = infer(bench, declared(conv.units, conv.convention, conv.conjugate,
+                                                    s_base))
+        for f in _CACHE[key].mismatches:
+            problems.append(f"{where(loaded, 'converters', i)}: converter {conv.name!r} "
+                            f"({Path(comp.fmu).name}): {f.text}; fix: {f.fix} in its "
+                            "[[converters]] table (or checks = \"off\" for an FMU that cannot "
+                            "be probed)")
+    if problems:
+        raise ScenarioError("the declared conventions or scaling of a vendor converter do not "
+                            "match its FMU (`cosim check FMU --role converter --scenario ...` "
+                            "shows every probe):\n  " + "\n  ".join(problems))
+    if notes:
+        compiled = dataclasses.replace(compiled, notes=compiled.notes + tuple(notes))
+    return compiled, time.perf_counter() - t0
