@@ -4,8 +4,8 @@ The reference `fmus/VSC.fmu` is the contract and is not probed. A vendor convert
 an ideal source through exactly the port maps and parameters of the compiled system
 (`harness.probe.conventions`); a mismatch with its declaration stops the run (a `ScenarioError`,
 exit status 2) naming the converter and the key to fix. Each distinct FMU + ports + parameters
-is probed once per process (a sweep repeats the same converters). `checks = "off"` skips a
-converter, with a note in the run's summary.
+is probed once per process (a sweep repeats the same converters). The summary's notes say
+what was probed; `checks = "off"` skips a converter, with a note.
 """
 from __future__ import annotations
 
@@ -54,7 +54,14 @@ def precheck(loaded: LoadedScenario, compiled: Compiled) -> tuple[Compiled, floa
             with Bench(target) as bench:
                 _CACHE[key] = infer(bench, declared(conv.units, conv.convention, conv.conjugate,
                                                     s_base))
-        for f in _CACHE[key].mismatches:
+        found = _CACHE[key]
+        if not found.mismatches:
+            notes.append(f"converter {conv.name!r}: conventions and scaling probed, as declared "
+                         f"({conv.convention} convention, conjugate = "
+                         f"{str(conv.conjugate).lower()}, current ratio "
+                         f"{found.current_ratio:.6f})" + "".join(
+                             f"; {f.text}" for f in found.findings if f.ok is None))
+        for f in found.mismatches:
             problems.append(f"{where(loaded, 'converters', i)}: converter {conv.name!r} "
                             f"({Path(comp.fmu).name}): {f.text}; fix: {f.fix} in its "
                             "[[converters]] table (or checks = \"off\" for an FMU that cannot "

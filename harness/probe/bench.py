@@ -3,7 +3,8 @@
 The bench talks contract values (p.u., generator convention, grid-frame phasors) through the
 port maps the run would use (`harness.master.system.PortMap`), so a probe sees the converter
 exactly as the master will. Each `run` is a fresh instance from t = 0, started at rest on the
-source's initial voltage (``delta0`` = its angle, ``x0`` = 0, where the FMU has them).
+source's initial voltage (``delta0`` = the angle of the terminal voltage, ``x0`` = 0, where the
+FMU has them).
 Thevenin source: ``U = E + Z I`` (I flows out of the converter into the source, DESIGN
 section 2); converters whose current depends directly on their voltage are iterated to a fixed
 point at each communication point.
@@ -115,6 +116,7 @@ class Bench:
     def _run(self, inst, steps, source, settings, z, port) -> Trace:
         h = self.step
         e0 = source(0.0)
+        explicit_delta0 = "delta0" in settings
         settings.setdefault("delta0", cmath.phase(e0))
         settings.setdefault("x0", 0.0)
         inst.setup_experiment(0.0)
@@ -154,7 +156,18 @@ class Bench:
             return u, complex(get("i_re"), get("i_im"))
 
         inst.enter_initialization_mode()
-        terminal(0.0)
+        u0, _ = terminal(0.0)
+        if z != 0 and self.can_set("delta0") and not explicit_delta0:
+            # at rest on a Thevenin source: the PLL angle is that of the terminal voltage,
+            # which depends on the current it sets (a fixed point; fixed parameters may be
+            # set in initialization mode, FMI 2.0)
+            var = self.vars[self.target.settable["delta0"][0]]
+            for _ in range(100):
+                inst.set(var, cmath.phase(u0))
+                u1, _ = terminal(0.0)
+                if abs(u1 - u0) < 1e-14:
+                    break
+                u0 = u1
         inst.exit_initialization_mode()
         time = np.arange(steps + 1) * h
         us = np.empty(steps + 1, complex)

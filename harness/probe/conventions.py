@@ -1,10 +1,12 @@
-"""Infer a converter's current direction, phasor conjugation and current scaling from its
-behaviour on an ideal source, and compare with what was declared.
+"""Infer a converter's current direction, phasor conjugation, current and voltage scaling from
+its behaviour on an ideal source, and compare with what was declared.
 
 The bench applies the declared conventions and units, so a correctly declared converter looks
 like the contract: with the normal references (i_d > 0, i_q = 0) it generates (P > 0), its PLL
-follows a source 1 Hz fast upwards, and its current magnitude is the reference magnitude.
-Anything else is a mismatch with the declaration, and the fix is stated as the scenario key.
+follows a source 1 Hz fast upwards, its current magnitude is the reference magnitude, and its
+PLL responds as an SRF-PLL with the gains set on a 1 p.u. voltage (the loop gain is kp |u|,
+ki |u|, so the response tells the voltage the FMU sees). Anything else is a mismatch with the
+declaration, and the fix is stated as the scenario key.
 """
 from __future__ import annotations
 
@@ -27,6 +29,13 @@ FREQ_DECISIVE = 0.1             # Hz (f_pll) or 2 pi * 0.1 Hz * FREQ_TIME rad (d
 #: current magnitude against the reference: 1 % (a vendor's control may keep a small ripple
 #: or static error; the wrong bases this looks for are >= 41 % off)
 SCALE_TOLERANCE = 0.01
+#: PLL gains the probe sets (where it can) to read the voltage the FMU sees from its response
+PROBE_GAINS = {"kp": 150.0, "ki": 2500.0, "sync_method": 0}
+#: seen / applied voltage: 2 % (the SRF-PLL fit is within 0.4 % on the reference VSC; the wrong
+#: bases this looks for are >= 41 % off); a fit whose rms residual exceeds 5 % of the offset is
+#: not an SRF-PLL with these gains: not checked
+VOLTAGE_TOLERANCE = 0.02
+FIT_RESIDUAL = 0.05
 #: known ratios (measured / reference magnitude) -> likely cause
 KNOWN_RATIOS = {
     2.0: "peak against rms phasors: the power factor 3/2 against 3 in i_base = s_base/(k v_base)",
@@ -68,6 +77,7 @@ class Inferred:
     convention: str | None = None     # what the FMU uses, where found
     conjugate: bool | None = None
     current_ratio: float | None = None
+    voltage_ratio: float | None = None                # |u| the FMU sees on 1 p.u.
 
     @property
     def mismatches(self) -> list[Finding]:
@@ -85,12 +95,79 @@ def infer(bench: Bench, declared: Declared) -> Inferred:
     return out
 
 
+#: seen / applied voltage -> likely cause (the FMU's base is the declared one / ratio)
+VOLTAGE_RATIOS = {
+    1 / math.sqrt(2): "the FMU's voltage base is peak, the declared one RMS (x sqrt(2))",
+    math.sqrt(2): "the FMU's voltage base is RMS, the declared one peak (/ sqrt(2))",
+    1 / math.sqrt(3): "the FMU's voltage base is phase-to-phase, the declared one "
+                      "phase-to-neutral (x sqrt(3))",
+    math.sqrt(3): "the FMU's voltage base is phase-to-neutral, the declared one "
+                  "phase-to-phase (/ sqrt(3))",
+    1e-3: "V against kV (x 1000)", 1e3: "kV against V (/ 1000)",
+}
+
+
+def srf_response(t: np.ndarray, kp: float, ki: float, u: float) -> np.ndarray:
+    """f_pll - f_nom over the source's frequency step, for an SRF-PLL seeing |u|: the step
+    response of (kp u s + ki u)/(s^2 + kp u s + ki u), in closed form."""
+    a, b = kp * u, ki * u
+    disc = complex(a * a - 4 * b) ** 0.5
+    if abs(disc) < 1e-9 * a:                       # a double pole: nudge it apart
+        disc = 1e-6 * a
+    p1, p2 = (-a + disc) / 2, (-a - disc) / 2
+    error = (p1 * np.exp(p1 * t) - p2 * np.exp(p2 * t)) / (p1 - p2)
+    return 1.0 - error.real
+
+
+def seen_voltage(t: np.ndarray, df: np.ndarray, kp: float, ki: float) -> tuple[float, float]:
+    """The |u| an SRF-PLL with kp, ki must see to give the response df (normalized to the
+    offset), and the fit's rms residual."""
+    from scipy.optimize import minimize_scalar
+    res = minimize_scalar(lambda lu: float(np.sum((srf_response(t, kp, ki, math.exp(lu)) - df)
+                                                  ** 2)),
+                          bounds=(math.log(1e-4), math.log(1e4)), method="bounded",
+                          options={"xatol": 1e-7})
+    return math.exp(res.x), math.sqrt(res.fun / len(t))
+
+
+def _voltage(out, bench, trace, series, sign, declared) -> None:
+    if not all(bench.can_set(k) for k in ("kp", "ki")):
+        out.findings.append(Finding("voltage", None, "voltage scaling: cannot be checked: kp and "
+                                    "ki are not mapped (the PLL response tells the voltage the "
+                                    "FMU sees only with known gains)"))
+        return
+    u, residual = seen_voltage(trace.time, sign * (series - series[0]) / FREQ_OFFSET,
+                               PROBE_GAINS["kp"], PROBE_GAINS["ki"])
+    if residual > FIT_RESIDUAL:
+        out.findings.append(Finding("voltage", None,
+                                    f"voltage scaling: cannot be checked: its f_pll response is "
+                                    f"not an SRF-PLL's with kp, ki (rms residual {residual:.3g})"))
+        return
+    out.voltage_ratio = u
+    if abs(u - 1) <= VOLTAGE_TOLERANCE:
+        out.findings.append(Finding("voltage", True,
+                                    f"voltage scaling: its PLL responds as if |u| = {u:.4f} p.u. "
+                                    f"on a 1 p.u. source (tolerance {VOLTAGE_TOLERANCE:.0%})"))
+        return
+    known = next((r for r in VOLTAGE_RATIOS if abs(u / r - 1) <= VOLTAGE_TOLERANCE), None)
+    cause = f", likely {VOLTAGE_RATIOS[known]}" if known is not None else " (no known cause)"
+    v_base = declared.units.get("v_base")
+    # a known cause is an exact factor; the fit itself is good to a few 0.1 %
+    fix = (f"units.v_base = {v_base / (known or u):.6g} (V at 1 p.u.)" if v_base else
+           "units = { v_base = ..., ... } (its voltage is not p.u. on the system base)")
+    out.findings.append(Finding("voltage", False,
+                                f"voltage scaling: its PLL responds as if |u| = {u:.4g} p.u. on a "
+                                f"1 p.u. source{cause}", fix))
+
+
 def _operation(out, bench, normal, tail, s, i_mag, declared) -> None:
     p, q = s.real, s.imag
     if i_mag < 1e-6:
         out.findings.append(Finding("operation", False,
                                     f"no current on a 1 p.u. source with i_d = {I_NORMAL} "
-                                    f"(|i| = {i_mag:.3g}): are id_normal/iq_normal mapped?"))
+                                    f"(|i| = {i_mag:.3g})",
+                                    "ports = { id_normal = ..., iq_normal = ... } (map its "
+                                    "current references)"))
         return
     frt = normal.monitors.get("frt")
     if abs(q) > abs(p) or (frt is not None and frt[tail].max() > 0.5):
@@ -102,7 +179,8 @@ def _operation(out, bench, normal, tail, s, i_mag, declared) -> None:
             + "): it sees a voltage below its fault ride-through threshold, so its voltage "
             "base is larger than the declared one (peak against RMS: x sqrt(2); "
             "phase-to-phase against phase-to-neutral: x sqrt(3))",
-            "units.v_base (the FMU's voltage signal at 1 p.u.)"))
+            "units.v_base (the FMU's voltage signal at 1 p.u.; the voltage scaling probe "
+            "below measures it where kp, ki and f_pll are mapped)"))
         return
     direction = "generator" if p > 0 else "load"
     found = direction if declared.convention == "generator" else \
@@ -171,8 +249,11 @@ def _conjugation(out, bench, declared) -> None:
         out.findings.append(Finding("conjugation", None,
                                     "conjugation: cannot be checked: no PLL frequency (f_pll) or "
                                     "angle (delta) monitor is mapped"))
+        out.findings.append(Finding("voltage", None, "voltage scaling: cannot be checked: no "
+                                    "f_pll monitor is mapped"))
         return
-    trace = bench.run(FREQ_TIME, rotating(df=FREQ_OFFSET), settings=dict(PROBE_REFERENCES))
+    trace = bench.run(FREQ_TIME, rotating(df=FREQ_OFFSET),
+                      settings={**PROBE_REFERENCES, **PROBE_GAINS})
     series = trace.monitors[mon]
     change = float(series[-1] - series[0])
     decisive = FREQ_DECISIVE if mon == "f_pll" else 2 * math.pi * FREQ_DECISIVE * FREQ_TIME
@@ -183,6 +264,11 @@ def _conjugation(out, bench, declared) -> None:
                                     f"on a source {FREQ_OFFSET:+g} Hz fast"))
         return
     follows = change > 0
+    if mon == "f_pll":
+        _voltage(out, bench, trace, series, 1.0 if follows else -1.0, declared)
+    else:
+        out.findings.append(Finding("voltage", None, "voltage scaling: cannot be checked: no "
+                                    "f_pll monitor is mapped"))
     found = declared.conjugate if follows else not declared.conjugate
     out.conjugate = found
     if follows:

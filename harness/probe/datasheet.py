@@ -12,7 +12,7 @@ initial PLL state):
   at which fault ride-through starts and ends (read from `frt`, else from the current turning
   reactive); a hold time before the exit adds up to ramp rate x hold time to the exit value;
 - the conventions found (`harness.probe.conventions`).
-`datasheet.json` keeps the figures for machines; `datasheet.md` is the page.
+`<FMU>_datasheet.md` is the page, `.json` its figures, `.png` the probes' curves.
 """
 from __future__ import annotations
 
@@ -83,6 +83,7 @@ def pll_jump(bench: Bench, z: complex = 0j) -> dict | None:
     before = angle[trace.time < T_EVENT][-1]
     res = _step_figures(trace.time, (angle - before) / (angle[-1] - before), T_EVENT)
     res["final_change_deg"] = math.degrees(angle[-1] - before)
+    res["_curve"] = (trace.time - T_EVENT, np.degrees(angle - before))
     return res
 
 
@@ -102,7 +103,7 @@ def dip(bench: Bench, depth: float) -> dict:
         fine.close()
     iq, t = _iq(trace), trace.time
     pre, final = float(iq[t < T_EVENT][-1]), float(iq[-1])
-    out = {"iq_before": pre, "iq_final": final}
+    out = {"iq_before": pre, "iq_final": final, "_curve": (t - T_EVENT, iq)}
     change = final - pre
     if abs(change) < 1e-6:
         return out
@@ -140,7 +141,8 @@ def frt_thresholds(bench: Bench) -> dict:
     mag = np.abs(trace.u)
     starts = np.nonzero(on[1:] & ~on[:-1])[0]
     ends = np.nonzero(~on[1:] & on[:-1])[0]
-    out = {"detected_by": how, "ramp_rate_pu_per_s": RAMP_RATE}
+    out = {"detected_by": how, "ramp_rate_pu_per_s": RAMP_RATE,
+           "_curve": (trace.time - T_EVENT, mag, on.astype(float))}
     out["enter_pu"] = float(mag[starts[0] + 1]) if len(starts) else math.nan
     out["exit_pu"] = float(mag[ends[-1] + 1]) if len(ends) else math.nan
     return out
@@ -175,7 +177,8 @@ def markdown(sheet: Sheet) -> str:
     lines = [f"# Datasheet: {sheet.fmu}", "",
              f"Measured by `cosim check {sheet.fmu} --role converter --report` on the test bench "
              f"({sheet.declared}); each probe starts at rest on 1 p.u. with the FMU's own "
-             "parameters. Method: `harness/probe/datasheet.py`.", ""]
+             "parameters. Method: `harness/probe/datasheet.py`; figures in "
+             f"`{stem(sheet)}.json`.", "", f"![probes]({stem(sheet)}.png)", ""]
     lines += ["## PLL: 10 degree phase jump", "",
               "| source | final change of the PLL angle | overshoot | 2 % settling time |",
               "|---|---|---|---|"]
@@ -210,11 +213,60 @@ def markdown(sheet: Sheet) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _plain(obj):
+    """The figures without the curves kept for the plot."""
+    if isinstance(obj, dict):
+        return {k: _plain(v) for k, v in obj.items() if not k.startswith("_")}
+    return obj
+
+
+def stem(sheet: Sheet) -> str:
+    return Path(sheet.fmu).stem + "_datasheet"
+
+
+def plot(sheet: Sheet, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    f = sheet.figures
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    ax = axes[0]
+    for name, label in (("ideal", "ideal source"), ("thevenin", "Thevenin source")):
+        if f"pll_{name}" in f:
+            t, y = f[f"pll_{name}"]["_curve"]
+            ax.plot(t * 1e3, y, label=label)
+    ax.set(title=f"PLL angle after a {JUMP_DEG:g} deg phase jump", xlabel="t (ms)",
+           ylabel="change of delta (deg)")
+    ax.legend()
+    ax = axes[1]
+    for d, r in f["dip"].items():
+        t, y = r["_curve"]
+        keep = (t >= -1e-3) & (t <= 3e-3)
+        ax.plot(t[keep] * 1e3, y[keep], label=f"dip to {d} p.u.")
+    ax.set(title="reactive current after a dip", xlabel="t (ms)", ylabel="i_q (p.u.)")
+    ax.legend()
+    ax = axes[2]
+    t, mag, on = f["frt"]["_curve"]
+    ax.plot(t, mag, label="|u| (p.u.)")
+    ax.plot(t, RAMP_LOW + 0.1 * on, label="fault ride-through (0/1, offset)")
+    ax.set(title="FRT on a slow ramp", xlabel="t (s)")
+    ax.legend()
+    for a in axes:
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90, metadata={"Software": None})
+    plt.close(fig)
+
+
 def write(sheet: Sheet, folder: Path) -> Path:
+    """`<FMU stem>_datasheet.md`, `.json` and `.png` in `folder`; the Markdown file's path."""
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / "datasheet.json").write_text(json.dumps(
-        {"fmu": sheet.fmu, "figures": sheet.figures, "conventions": sheet.conventions,
+    name = stem(sheet)
+    (folder / f"{name}.json").write_text(json.dumps(
+        {"fmu": sheet.fmu, "figures": _plain(sheet.figures), "conventions": sheet.conventions,
          "notes": sheet.notes}, indent=2, default=float) + "\n")
-    out = folder / "datasheet.md"
+    plot(sheet, folder / f"{name}.png")
+    out = folder / f"{name}.md"
     out.write_text(markdown(sheet))
     return out
