@@ -57,7 +57,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--converter", default=None,
                         help="with --scenario: the converter's name (when several use the FMU)")
     parser.add_argument("--report", type=Path, default=None, metavar="DIR",
-                        help="converter role: probe it and write its datasheet into DIR")
+                        help="converter role: probe it and write its datasheet into DIR "
+                             "(<FMU>_datasheet.md, .json, .png), once it fits as declared")
     parser.add_argument("--no-smoke", action="store_true", help="skip the smoke run")
     parser.add_argument("--no-probe", action="store_true",
                         help="skip the conventions and scaling probes")
@@ -92,8 +93,6 @@ def parse_ports(items: list[str]) -> dict[str, str]:
 
 
 def run(args) -> int:
-    from pathlib import Path
-
     from harness.app.vendor import declaration
     path = Path(args.fmu)
     decl = declaration(args, path)

@@ -61,6 +61,12 @@ def declaration(args, fmu: Path) -> Declaration:
         k, v = item.split("=", 1)
         pu[k.strip()] = v.strip()
     if args.scenario is not None:
+        given = [o for o, v in (("--v-base", args.v_base), ("--i-base", args.i_base),
+                                ("--s-base", args.s_base), ("--phasor", args.phasor),
+                                ("--voltage", args.voltage)) if v is not None]
+        if given:
+            raise UserError(f"{', '.join(given)} with --scenario: the units come from the "
+                            "scenario's converter (edit its units table)")
         decl = _from_scenario(args.scenario, args.converter, fmu)
         return Declaration({**decl.ports, **cli_ports}, decl.units, args.convention or decl.convention,
                            decl.conjugate if args.conjugate is None else args.conjugate == "true",
@@ -161,11 +167,14 @@ def infer_declared(fmu: Path, decl: Declaration):
 
 
 def write_datasheet(fmu: Path, decl: Declaration, folder: Path) -> Path:
-    from harness.probe.datasheet import characterize, write
     from harness.probe.bench import Bench
+    from harness.probe.datasheet import characterize, write
+    from harness.scenario.conventions import declared
 
     if _needs_bases(fmu, decl):
         raise UserError("--report: SI ports need --v-base and a current base")
     with Bench(target(fmu, decl)) as bench:
-        sheet = characterize(bench, fmu, declared_text=decl.source or "declared on the command line")
+        sheet = characterize(bench, fmu, decl.source or "declared on the command line",
+                             declared(decl.units, decl.convention, decl.conjugate,
+                                      decl.s_base_mva))
     return write(sheet, folder)

@@ -60,14 +60,20 @@ def _step_figures(t: np.ndarray, r: np.ndarray, t0: float) -> dict:
     return {"overshoot_pct": overshoot, "settling_s": settle}
 
 
-def _angle(trace: Trace) -> np.ndarray | None:
-    """The PLL angle: the `delta` monitor, else the integral of 2 pi (f_pll - f_pll(0))."""
+def _angle(trace: Trace, event: float) -> np.ndarray | None:
+    """The PLL angle: the `delta` monitor, else the integral of 2 pi (f_pll - f_pll(0))
+    (trapezoidal rule over the communication points)."""
     if trace.has("delta"):
         return trace.monitors["delta"]
     if trace.has("f_pll"):
-        f = trace.monitors["f_pll"]
-        dt = np.diff(trace.time, prepend=trace.time[0])
-        return np.cumsum(2 * math.pi * (f - f[0]) * dt)
+        # f_pll is read after the inputs of each point are set: at the source's jump the
+        # value at the end of the step before it is the one before the jump (the left value)
+        w = 2 * math.pi * (trace.monitors["f_pll"] - trace.monitors["f_pll"][0])
+        right = w[1:].copy()
+        k = int(np.searchsorted(trace.time, event - 1e-12))
+        if 0 < k < len(w):
+            right[k - 1] = w[k - 1]
+        return np.concatenate(([0.0], np.cumsum(0.5 * (right + w[:-1]) * np.diff(trace.time))))
     return None
 
 
@@ -75,7 +81,7 @@ def pll_jump(bench: Bench, z: complex = 0j) -> dict | None:
     jump = math.radians(JUMP_DEG)
     trace = bench.run(T_EVENT + PLL_TIME,
                       lambda t: cmath.rect(1.0, jump if t >= T_EVENT - 1e-12 else 0.0), z=z)
-    angle = _angle(trace)
+    angle = _angle(trace, T_EVENT)
     if angle is None:
         return None
     # normalized by the final change: on a Thevenin source the terminal voltage, and so the
