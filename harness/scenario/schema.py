@@ -185,6 +185,11 @@ class Converter(_Table):
             if unit not in PARAMETER_UNITS:
                 raise ValueError(f"parameter_units.{name} = {unit!r}: expected one of "
                                  f"{', '.join(PARAMETER_UNITS)}")
+        typed = ("id_normal", "iq_normal", "id_fault", "iq_fault", "I_max", "kp", "ki")
+        for name in self.parameter_units:
+            if name not in typed and name not in self.parameters:
+                raise ValueError(f"parameter_units.{name}: not a parameter the front end sets "
+                                 f"({', '.join(typed)}) nor a key of parameters")
         if self.parameter_units and self.units is None:
             raise ValueError("parameter_units needs units = { v_base = ..., ... }: the bases "
                              "its conversions use")
