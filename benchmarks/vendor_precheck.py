@@ -1,6 +1,7 @@
 """Cost of `cosim run`'s pre-run check of one vendor converter (target: well under 1 s).
 
-    python benchmarks/vendor_precheck.py [FMU --ports c=n ... --v-base V --s-base VA] [--repeat 5]
+    python benchmarks/vendor_precheck.py [FMU --ports c=n ... --v-base V --s-base VA
+                                          [--phasor rms] [--voltage phase-to-phase]] [--repeat 5]
 
 Without arguments it probes the reference fmus/VSC.fmu as if it were a vendor FMU (p.u. ports).
 Times, best of `--repeat` (CPU and wall clock of this process): opening the FMU (extraction,
@@ -27,12 +28,15 @@ def main() -> None:
     ap.add_argument("--ports", nargs="*", default=[])
     ap.add_argument("--v-base", type=float)
     ap.add_argument("--s-base", type=float)
+    ap.add_argument("--phasor", default="peak")
+    ap.add_argument("--voltage", default="phase-to-neutral")
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
     units = None
     if args.v_base:
         from harness.scenario.schema import Units
-        units = Units(v_base=args.v_base, s_base=args.s_base)
+        units = Units(v_base=args.v_base, s_base=args.s_base, phasor=args.phasor,
+                      voltage=args.voltage)
     ports = dict(p.split("=", 1) for p in args.ports)
     decl = Declaration(ports, units, s_base_mva=(args.s_base or 1e6) / 1e6)
     tgt = target(args.fmu, decl)
