@@ -108,27 +108,33 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
     from harness.scenario.powersystem import compile_scenario
     from harness.scenario.verify import check_system
 
+    from harness.app.precheck import precheck
+
     t0 = time.perf_counter()
     compiled = check_system(loaded, compile_scenario(loaded))
+    compiled, precheck_s = precheck(loaded, compiled)
     sc = loaded.model
     return run_compiled(compiled, out, source=loaded.path, title=sc.scenario.name or loaded.path.stem,
                         description=sc.scenario.description, quiet=quiet, say=say, label=label,
-                        started=t0)
+                        started=t0, timings={"precheck_s": precheck_s})
 
 
 def run_compiled(compiled, out: Path, *, source: Path, title: str, description: str = "",
                  quiet: bool = False, say=print, label: str | None = None,
-                 started: float | None = None) -> dict:
-    """Run a compiled system (from a scenario or an SSP); write results, figures and the summary."""
+                 started: float | None = None, timings: dict[str, float] | None = None) -> dict:
+    """Run a compiled system (from a scenario or an SSP); write results, figures and the summary.
+
+    `started`: when compiling began (perf_counter), `timings`: what it took so far, by name."""
     import pandas as pd
 
     from harness.analysis.verdicts import assess, describe
+    from harness.app.precheck import precheck
     from harness.master.engine import Master
     from harness.results.figures import figures
     from harness.results.summary import write_summary
     from harness.results.writer import CSV, CsvRecorder
 
-    timings: dict[str, float] = {}
+    timings = dict(timings or {})
     t0 = time.perf_counter() if started is None else started
     for note in compiled.notes:
         say(note)

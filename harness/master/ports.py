@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 from harness.errors import UserError
 from harness.fmu import FmuStore, Instance, UnknownVariableError, Variable
+from harness.fmu.isolation import isolated
 from harness.master.system import Component, PortMap, System
 
 
@@ -72,10 +73,7 @@ class Unit:
             self.archive = store.open(component.fmu)
         except UserError as exc:
             raise prefixed(exc, f"component {component.name!r}") from None
-        mode = isolation if isolation != "auto" else component.isolation
-        if mode is None:
-            mode = "none" if self.archive.built_by_gridsync else "process"
-        self.isolated = mode == "process"
+        self.isolated = isolated(self.archive.built_by_gridsync, component.isolation, isolation)
         self.instance: Instance | None = None
         self._contract_of = {pm.fmu_name: c for c, pm in component.ports.items()}
         for contract, pm in component.ports.items():

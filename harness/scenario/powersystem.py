@@ -393,22 +393,22 @@ def _initial_angles(power: PowerSystem) -> list[float]:
 
 def converter_component(conv: Converter, data: ConverterData, folder: Path, delta0: float,
                         s_base_mva: float) -> Component:
-    """A converter instance: reference parameters renamed through `ports`, SI scaling of ports."""
+    """A converter instance: reference parameters renamed through `ports` (converted by
+    `parameter_units`), SI scaling and declared conventions of ports (`conventions`)."""
+    from harness.scenario.conventions import port_scale, vendor_parameters
+
     rename = dict(conv.ports)
-    params = {rename.get(k, ref.VSC.get(k, k)): v for k, v in data.parameters.items()}
+    params = vendor_parameters({ref.VSC.get(k, k): v for k, v in data.parameters.items()},
+                               rename, conv.parameter_units, conv.units, s_base_mva,
+                               reference_names=True)
     params[rename.get("delta0", "delta0")] = delta0
-    params.update(conv.parameters)
+    params.update(vendor_parameters(conv.parameters, rename, conv.parameter_units, conv.units,
+                                    s_base_mva, reference_names=False))
     ports: dict[str, PortMap] = {}
     contract = ref.CONVERTER_INPUTS + ref.CONVERTER_OUTPUTS + ref.CONVERTER_MONITORS
     for name in contract:
         fmu_name = rename.get(name, name)
-        scale = 1.0
-        if conv.units is not None:
-            dim = ref.PORT_DIMENSION.get(name)
-            if dim == "voltage":
-                scale = 1.0 / conv.units.v_base
-            elif dim == "current":
-                scale = 1.0 / conv.units.current_base(s_base_mva * 1e6)
+        scale = port_scale(name, conv.units, conv.convention, conv.conjugate, s_base_mva)
         if fmu_name != name or scale != 1.0:
             ports[name] = PortMap(fmu_name, scale)
     return Component(conv.name, resolve(folder, conv.fmu, ref.fmu_folder() / "VSC.fmu"), params,

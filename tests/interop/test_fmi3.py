@@ -18,7 +18,7 @@ PORTS = ["u_re=Vt_re", "u_im=Vt_im", "i_re=I_re", "i_im=I_im"]
 def test_check_and_info_take_fmi3(vendor_twins, capsys):
     fmi3 = vendor_twins[1]
     assert main(["check", str(fmi3), "--role", "converter", "--ports", *PORTS,
-                 "--v-base", str(V_BASE), "--i-base", str(I_BASE)]) == 0
+                 "--v-base", str(V_BASE), "--i-base", str(I_BASE), "--isolation", "none"]) == 0
     out = capsys.readouterr().out
     assert "FMI 3.0, co-simulation" in out and "x86_64-linux binary" in out
     assert "fits the converter role" in out and "u_re -> Vt_re: input, Real" in out

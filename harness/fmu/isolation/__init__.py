@@ -20,6 +20,15 @@ HERE = Path(__file__).parent
 ALIVE, SIGNALLED, EXITED, TIMED_OUT = 0, 1, 2, 3
 
 
+def isolated(built_by_gridsync: bool, own: str | None = None, run_level: str = "auto") -> bool:
+    """Whether an instance runs in a host process: the run-level mode unless "auto", else the
+    component's own, else "process" for every FMU the GridSync exporter did not build."""
+    mode = run_level if run_level != "auto" else own
+    if mode is None:
+        mode = "none" if built_by_gridsync else "process"
+    return mode == "process"
+
+
 def _sources(*names: str) -> dict[str, str]:
     return {name: (HERE / name).read_text() for name in names}
 
