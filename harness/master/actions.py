@@ -101,7 +101,13 @@ def iterate(loop: Loop, torn, body, vals: np.ndarray, tolerance: float, max_iter
                 residual = float(err[k])
         if residual <= tolerance:
             return
-    raise MasterError(
+    raise loop_error(loop, time, max_iterations, residual, tolerance)
+
+
+def loop_error(loop: Loop, time: float, max_iterations: int, residual: float,
+               tolerance: float) -> MasterError:
+    """A loop's values did not converge (the same message from either executor)."""
+    return MasterError(
         f"algebraic loop {loop} did not converge at t = {time:.9g} s in "
         f"{max_iterations} iterations: relative change {residual:.3g} on the "
         f"torn connection(s) {loop.torn_text} (tolerance {tolerance:g}); use algebraic_loops = "

@@ -152,7 +152,13 @@ def iterate_derivatives(loop: Loop, torn, body, dvals: np.ndarray, tolerance: fl
             residual = max(residual, float(np.max(err)))
         if residual <= tolerance:
             return
-    raise MasterError(
+    raise derivative_loop_error(loop, time, max_iterations, residual, tolerance)
+
+
+def derivative_loop_error(loop: Loop, time: float, max_iterations: int, residual: float,
+                          tolerance: float) -> MasterError:
+    """A loop's derivatives did not converge (the same message from either executor)."""
+    return MasterError(
         f"algebraic loop {loop}: the time derivatives did not converge at t = {time:.9g} s "
         f"in {max_iterations} iterations (relative change {residual:.3g}, "
         f"tolerance {tolerance:g}); use input_extrapolation = 'hold' or more loop_max_iterations")

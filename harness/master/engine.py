@@ -29,9 +29,13 @@ jointly (the residuals are read through the FMUs in initialization mode; loops a
 there, since at a steady state a delayed value equals the current one), `settle` runs
 `settle_time` before `start` without events or recording, `none` does neither.
 
-The hot loop calls the FMUs' FMI functions through raw ctypes pointers on buffers built once;
-a connection whose sources lie side by side in the output buffer and need no scaling is passed
-to fmi2SetReal as a pointer into that buffer (no copy at all).
+Executors (`engine`): "native" (default) runs the stepping, both passes, loop iteration and
+the recorded rows in C (`harness.master.native`), between events and in chunks of rows;
+"python" is the reference loop below. Both run one schedule on the same bound calls and
+buffers and give bit-identical results. Without a C compiler the Python loop runs, with a note.
+The Python loop calls the FMUs' FMI functions through raw ctypes pointers on buffers built
+once; a connection whose sources lie side by side in the output buffer and need no scaling is
+passed to fmi2SetReal as a pointer into that buffer (no copy at all).
 
 Modules, each importing only those above it:
   errors          MasterError
@@ -40,10 +44,12 @@ Modules, each importing only those above it:
   actions         the value pass as raw FMI calls, and the loops that run and iterate them
   derivatives     the same for the derivative pass (input extrapolation)
   events, recording, initialization
+  native          the same passes, stepping and recording in C
   engine          `Master`: lifecycle, stepping and the run loop
 """
 from __future__ import annotations
 
+import logging
 import math
 from ctypes import c_double, c_int
 from typing import Callable
@@ -59,12 +65,18 @@ from harness.master.events import SAME_POINT, build_events
 from harness.master.graph import Loop
 from harness.master.initialization import (STEADY_STATE_TOLERANCE, instantiate, solve_steady_state,
                                            start_time)
+from harness.master.native import (DONE, EVENT, FULL, LIMIT, ROWS, NativeLoop, NativeUnavailable,
+                                   Program)
 from harness.master.ports import Port, Unit, open_units, resolve_links, resolve_port, split_name
 from harness.master.recording import Recorder, Recording
 from harness.master.schedule import Schedule
 from harness.master.system import System
 
 __all__ = ["Master", "MasterError", "Port", "Recorder", "STEADY_STATE_TOLERANCE", "split_name"]
+
+log = logging.getLogger("harness.master")
+#: the native row buffer holds at most ROWS rows and about this many values
+ROW_BUFFER_VALUES = 1 << 19
 
 class Master:
     """Runs one `System`. Use `run(recorder)`, or `initialize()` then `step()` for finer control."""
@@ -78,6 +90,7 @@ class Master:
         self.time = system.options.start
         self._initialized = False
         self._closed = False
+        self._native: NativeLoop | None = None
         self._store = FmuStore()
         self._units: dict[str, Unit] = {}
         try:
@@ -124,6 +137,8 @@ class Master:
                             f"got {o.input_extrapolation!r}")
         if o.loop_max_iterations < 1 or not o.loop_tolerance > 0:
             raise UserError("simulation.loop_max_iterations must be >= 1 and loop_tolerance > 0")
+        if o.engine not in ("native", "python"):
+            raise UserError(f"simulation.engine: expected 'native' or 'python', got {o.engine!r}")
 
     def port(self, text: str, causality: tuple[str, ...] | None = None, what: str = "variable",
              where: str = "") -> Port:
@@ -151,6 +166,39 @@ class Master:
             self._own_buffers = dp.own_buffers
             self._extrapolate = bool(self._jacobi_dsets)
             self.notes += dp.notes
+        self._native: NativeLoop | None = None
+        if self.options.engine == "native":
+            try:
+                self._native = self._bind_native()
+            except NativeUnavailable as exc:
+                note = f"engine: the native executor is not available ({exc}); the Python loop ran"
+                self.notes.append(note)
+                log.warning(note)
+
+    def _bind_native(self) -> NativeLoop:
+        """The same passes, steppers and row as a C program on the same calls and buffers."""
+        rec = self._recording
+        capacity = max(1, min(ROWS, ROW_BUFFER_VALUES // max(1, len(rec.names))))
+        program = Program(self.values, self.dvalues, capacity)
+        program.value_pass(self._segments, self._jacobi_sets, self._jacobi_gets)
+        program.derivative_pass(self._dsegments, self._jacobi_dsets, self._jacobi_dgets)
+        program.recording(rec.extra_reads, rec.row_index, rec.row_affine, len(rec.names))
+        for fn, handle, inst in self._steppers:
+            program.stepper(fn, handle, inst)
+        native = NativeLoop(program, rec.slot_labels)
+        o, st = self.options, native.state
+        st.step, st.eps, st.same_point = o.step, SAME_POINT * o.step, SAME_POINT
+        st.iterate = int(o.algebraic_loops == "iterate")
+        st.max_iterations, st.tolerance = o.loop_max_iterations, o.loop_tolerance
+        st.jacobi, st.extrapolate = int(self._jacobi), int(self._extrapolate)
+        return native
+
+    @property
+    def engine(self) -> str:
+        """The executor that runs (or ran) the loop: "native" or "python"."""
+        if not self._initialized:
+            return self.options.engine
+        return "native" if self._native is not None else "python"
 
     # ======================================================================== hot paths
     def _resolve(self, iterate_loops: bool | None = None) -> None:
@@ -259,6 +307,9 @@ class Master:
         t = self.time
         if t >= self._end - SAME_POINT * self.options.step:
             raise MasterError(f"already at the stop time t = {t:.9g} s")
+        if self._native is not None:
+            self._advance_native(self._end - SAME_POINT * self.options.step, 1)
+            return self.time
         t_next = self._next_time()
         tc, hc, one = self._tc, self._hc, self._one
         tc.value, hc.value = t, t_next - t
@@ -290,6 +341,82 @@ class Master:
             raise exc.at_time(t_next) from None
         return t_next
 
+    def advance(self, points: int) -> None:
+        """Step `points` communication points (or to the stop time) without recording."""
+        if not self._initialized:
+            self.initialize()
+        stop = self._end - SAME_POINT * self.options.step
+        if self._native is not None:
+            self._advance_native(stop, points)
+            return
+        for _ in range(points):
+            if self.time >= stop:
+                return
+            self.step()
+
+    # ===================================================================== native executor
+    def _to_native(self) -> None:
+        st = self._native.state
+        st.time, st.k, st.grid_t0, st.end = self.time, self._k, self._grid_t0, self._end
+        st.events_on = int(self._events_on)
+        self._next_event_to_native()
+
+    def _next_event_to_native(self) -> None:
+        st = self._native.state
+        st.has_event = int(self._events_on and self._event_i < len(self._events))
+        if st.has_event:
+            st.te = self._events[self._event_i][0]
+
+    def _advance_native(self, until: float, max_points: int, recorder: Recorder | None = None,
+                        progress: Callable[[float], None] | None = None) -> None:
+        """Spans of native points to `until` (or `max_points` points); events applied between
+        spans, rows handed to `recorder` in chunks (and before an error is raised)."""
+        native = self._native
+        st = native.state
+        self._to_native()
+        st.until, st.points, st.max_points = until, 0, max_points
+        st.record = int(recorder is not None)
+        report_every = (self.options.stop - self.options.start) / 200.0
+        st.pause_at = self.time + report_every if progress is not None else math.inf
+        try:
+            while True:
+                code = native.span()
+                if code == EVENT:
+                    self.time = st.time
+                    self._apply_events()
+                    self._next_event_to_native()
+                    code = native.finish_point()
+                    if code == 0:
+                        code = (LIMIT if st.points >= st.max_points else
+                                FULL if st.nrows >= native.program.row_capacity else 0)
+                if code < 0:
+                    raise native.error(code)
+                if recorder is not None and code != 0:
+                    native.flush(recorder)
+                if progress is not None and st.time >= st.pause_at:
+                    progress(st.time)
+                    st.pause_at = st.time + report_every
+                if code == DONE or st.points >= st.max_points:
+                    return
+        finally:
+            self.time, self._k = st.time, st.k
+            if recorder is not None:
+                native.flush(recorder)
+
+    def _run_native(self, recorder: Recorder, progress: Callable[[float], None] | None) -> None:
+        o, native = self.options, self._native
+        st = native.state
+        st.has_interval = int(o.output_interval is not None)
+        st.start, st.interval = o.start, o.output_interval or 0.0
+        st.next_out = o.start + o.output_interval if o.output_interval is not None else -math.inf
+        self._to_native()
+        code = native.record_row()                   # the start
+        if code < 0:
+            raise native.error(code)
+        self._advance_native(o.stop - SAME_POINT * o.step, 1 << 62, recorder, progress)
+        if progress is not None:
+            progress(self.time)
+
     def read(self, name: str) -> float:
         """The current value of `instance.variable` (contract name and units)."""
         port = self.port(name)
@@ -305,8 +432,11 @@ class Master:
         Rows: the start, then the first communication point at or after each multiple of
         `output_interval` from `start` (every point, event points included, when it is None).
 
-        `recorder.write(t, row)` gets the same numpy array every time (copy it to keep it).
-        `progress(t)` is called with the simulation time about 200 times over the run.
+        `recorder.write(t, row)` gets the same numpy array every time (copy it to keep it);
+        the native executor hands a recorder with `write_rows(times, rows)` a chunk of rows at a
+        time (views of its buffer: copy them to keep them), at least every 0.1 s of wall time.
+        `progress(t)` is called with the simulation time about 200 times over the run (the
+        native executor: after each chunk).
         On failure the recorder is closed with the rows written so far and the error re-raised
         with the time and the FMU's message.
         """
@@ -324,6 +454,9 @@ class Master:
                 self.close()
 
     def _run_loop(self, recorder: Recorder, progress: Callable[[float], None] | None) -> None:
+        if self._native is not None:
+            self._run_native(recorder, progress)
+            return
         o = self.options
         interval = o.output_interval
         eps = SAME_POINT * o.step

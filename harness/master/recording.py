@@ -24,7 +24,8 @@ class Recording:
     """The recorded ports and their slots in `values` = [graph outputs | recording-only values].
 
     `n_values` is the size `values` must have; `bind` then makes the extra reads and `fill`
-    gathers a row (both allocation-free per call)."""
+    gathers a row (both allocation-free per call); `extra_reads`, `row_index` and `row_affine`
+    are what the native executor runs the same way."""
 
     def __init__(self, outputs: list[str] | None, units: dict[str, Unit], schedule: Schedule,
                  port: Callable[..., Port]):
@@ -57,24 +58,28 @@ class Recording:
             slot[key] = n_vals
             n_vals += 1
         self.n_values = n_vals
-        self._extra_reads = []
+        #: what each slot of `values` holds, for messages
+        self.slot_labels = {i: schedule.node_port[n].label for n, i in schedule.out_index.items()}
+        self.slot_labels.update({slot[(p.component, p.var.name)]: p.label
+                                 for plist in extra.values() for p in plist})
+        self._extra_plan = []
         for (comp, kind), plist in extra.items():
             first = slot[(plist[0].component, plist[0].var.name)]
-            self._extra_reads.append((units[comp], kind, vrs([p.var.vr for p in plist]),
+            self._extra_plan.append((units[comp], kind, vrs([p.var.vr for p in plist]),
                                       len(plist), first,
                                       np.zeros(len(plist), dtype=np.int32) if kind != "Real" else None))
-        self._row_idx = np.array([slot[(p.component, p.var.name)] for p in ports], dtype=np.intp)
+        self.row_index = np.array([slot[(p.component, p.var.name)] for p in ports], dtype=np.intp)
         scales = np.array([p.scale for p in ports])
         offsets = np.array([p.offset for p in ports])
-        self._row_affine = None if np.all(scales == 1) and np.all(offsets == 0) else (scales, offsets)
+        self.row_affine = None if np.all(scales == 1) and np.all(offsets == 0) else (scales, offsets)
         self.row = np.zeros(len(ports))
         self.ports = ports
-        self._extra: list[tuple] = []
+        self.extra_reads: list[tuple] = []
 
     def bind(self, values: np.ndarray) -> None:
         """The extra reads as raw FMI calls into `values` (after the instances exist)."""
         self._values = values
-        self._extra = [(u.instance.lib.raw_fmi2GetReal if kind == "Real" else
+        self.extra_reads = [(u.instance.lib.raw_fmi2GetReal if kind == "Real" else
                         u.instance.lib.raw_fmi2GetInteger if kind == "Integer" else
                         u.instance.lib.raw_fmi2GetBoolean,
                         u.instance.handle, vrs_, c_size_t(n),
@@ -82,18 +87,18 @@ class Recording:
                         ibuf.ctypes.data_as(POINTER(c_int)),
                         None if ibuf is None else (ibuf, values[first:first + n]),
                         u.instance, f"fmi2Get{kind}")
-                       for u, kind, vrs_, n, first, ibuf in self._extra_reads]
+                       for u, kind, vrs_, n, first, ibuf in self._extra_plan]
 
     def fill(self) -> np.ndarray:
         """The current row (the same array every time)."""
-        for fn, handle, vrs_, n, ptr_, conv, inst, fname in self._extra:
+        for fn, handle, vrs_, n, ptr_, conv, inst, fname in self.extra_reads:
             status = fn(handle, vrs_, n, ptr_)
             if status > 1:
                 raise inst.error(status, fname)
             if conv is not None:
                 conv[1][:] = conv[0]
-        np.take(self._values, self._row_idx, out=self.row, mode="clip")
-        if self._row_affine is not None:
-            self.row *= self._row_affine[0]
-            self.row += self._row_affine[1]
+        np.take(self._values, self.row_index, out=self.row, mode="clip")
+        if self.row_affine is not None:
+            self.row *= self.row_affine[0]
+            self.row += self.row_affine[1]
         return self.row

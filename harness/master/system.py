@@ -67,6 +67,9 @@ class Options:
     #: inputs over a step: "linear" u(t) = u + du/dt (t - t_c) with du/dt from the source FMUs'
     #: output derivatives (FMI 2.0 canInterpolateInputs / maxOutputDerivativeOrder), or "hold"
     input_extrapolation: Literal["linear", "hold"] = "linear"
+    #: who runs the hot loop: "native" (C, `harness.master.native`; the Python loop when no C
+    #: compiler is found, with a note) or "python" (the reference executor); same results
+    engine: Literal["native", "python"] = "native"
 
 
 @dataclass(frozen=True)

@@ -260,7 +260,8 @@ def options(sc: Scenario) -> Options:
                    algebraic_loops=s.algebraic_loops, loop_tolerance=s.loop_tolerance,
                    loop_max_iterations=s.loop_max_iterations, initialization=s.initialization,
                    settle_time=s.settle_time, output_interval=s.output.interval,
-                   outputs=tuple(s.output.variables), input_extrapolation=s.input_extrapolation)
+                   outputs=tuple(s.output.variables), input_extrapolation=s.input_extrapolation,
+                   engine=s.engine)
 
 
 def resolve(folder: Path, fmu: str | None, default: Path) -> Path:

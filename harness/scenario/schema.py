@@ -212,6 +212,7 @@ class Simulation(_Table):
     coupling: Literal["gauss-seidel", "jacobi"] = "gauss-seidel"
     algebraic_loops: Literal["iterate", "delay"] = "iterate"
     input_extrapolation: Literal["linear", "hold"] = "linear"
+    engine: Literal["native", "python"] = "native"
     loop_tolerance: Positive = 1e-10
     loop_max_iterations: Annotated[int, Field(gt=0)] = 50
     initialization: Literal["steady-state", "settle", "none"] = "steady-state"

@@ -1,0 +1,114 @@
+"""The native executor (`simulation.engine = "native"`, the default): the master's hot loop in C.
+
+It runs the same `Schedule` as the Python loop, bound to the same FMU calls and buffers
+(`harness.master.actions`, `derivatives`, `recording`): the value pass, the derivative pass,
+loop iteration (same convergence test), `fmi2DoStep` of every FMU and the recorded rows, with
+the FMUs' function pointers called directly from C. The Python loop stays the readable
+reference; both give bit-identical results (tests/native/).
+
+Python keeps events, initialization, progress, errors and writing: a span returns at an event
+point (stepped, not yet resolved), when the row buffer is full (`ROWS` rows), or after
+`WALL_LIMIT` s of wall time, so progress, Ctrl-C and disk writes happen at least that often.
+
+Modules: `executor.c` (the C source), `binding` (its build, structures, the program).
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from harness.master.actions import loop_error
+from harness.master.derivatives import derivative_loop_error
+from harness.master.errors import MasterError
+from harness.master.native.binding import (DONE, EVENT, FMU_ERROR, FULL, LIMIT, LOOP, NONFINITE,
+                                           NativeUnavailable, Program, State, library)
+
+#: rows per chunk handed to the recorder, and the most wall time between two chunks: a crash
+#: loses at most one chunk
+ROWS = 1000
+WALL_LIMIT = 0.1
+
+__all__ = ["DONE", "EVENT", "FULL", "LIMIT", "NativeLoop", "NativeUnavailable", "Program", "ROWS",
+           "WALL_LIMIT", "nonfinite_error"]
+
+
+def nonfinite_error(label: str, value: float, time: float, function: str) -> MasterError:
+    """A non-finite output stops the run, naming the variable and the time."""
+    return MasterError(f"{label} = {value!r} at t = {time:.9g} s (read with {function}): a "
+                       "non-finite value; the run stops here (check the FMU's parameters, or "
+                       "try a smaller simulation.step)")
+
+
+class NativeLoop:
+    """One master's program in C and the state it runs on.
+
+    `state` holds the time grid and the run's position; the master writes its fields before a
+    call and reads them after (`Master._to_native` / `_from_native`)."""
+
+    def __init__(self, program: Program, slot_labels: dict[int, str]):
+        self.lib = library()
+        self.program = program
+        self.struct = program.finish()
+        self.state = State()
+        self.state.wall_limit = WALL_LIMIT
+        self.state.check_finite = 1
+        self.state.max_points = 2 ** 62
+        self.slot_labels = slot_labels
+        self._p = _addr(self.struct)
+        self._s = _addr(self.state)
+
+    def span(self) -> int:
+        return self.lib.gs_span(self._p, self._s)
+
+    def finish_point(self) -> int:
+        return self.lib.gs_finish_point(self._p, self._s)
+
+    def record_row(self) -> int:
+        return self.lib.gs_record_row(self._p, self._s)
+
+    def rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """The buffered rows (views; valid until `clear_rows`)."""
+        n = self.state.nrows
+        return self.program.times[:n], self.program.rows[:n, :self.program.ncols]
+
+    def clear_rows(self) -> None:
+        self.state.nrows = 0
+
+    def flush(self, recorder) -> None:
+        """The buffered rows to the recorder, as one chunk when it takes chunks."""
+        if self.state.nrows == 0:
+            return
+        times, rows = self.rows()
+        self.clear_rows()
+        write_rows: Callable | None = getattr(recorder, "write_rows", None)
+        if write_rows is not None:
+            write_rows(times, rows)
+        else:
+            for t, row in zip(times, rows):
+                recorder.write(float(t), row)
+
+    def error(self, code: int) -> Exception:
+        """The exception for a failed call (`code` < 0), as the Python loop raises it."""
+        s = self.state
+        if code == FMU_ERROR:
+            inst, fname, timed = self.program.meta[s.err_id]
+            exc = inst.error(s.err_status, fname)
+            if not timed:
+                return exc
+            return exc.at_time(s.t_from, s.t_to) if s.err_phase == 0 else exc.at_time(s.time)
+        if code == LOOP:
+            make = derivative_loop_error if s.err_derivative else loop_error
+            loop = (self.program.dloops if s.err_derivative else self.program.loops)[s.err_segment]
+            return make(loop, s.time, s.max_iterations, s.err_residual, s.tolerance)
+        if code == NONFINITE:
+            _, fname, _ = self.program.meta[s.err_id]
+            label = self.slot_labels.get(s.err_slot, f"slot {s.err_slot}")
+            return nonfinite_error(label, float(self.program.values[s.err_slot]), s.time, fname)
+        return MasterError(f"native executor: unexpected status {code}")
+
+
+
+def _addr(struct) -> int:
+    import ctypes
+    return ctypes.addressof(struct)

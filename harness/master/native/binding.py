@@ -1,0 +1,244 @@
+"""The ctypes face of executor.c: its structures, the build (cached by `harness.cbuild`) and
+`Program`, the master's bound passes (`actions`, `derivatives`, `recording`) translated into
+arrays of C actions.
+
+Nothing is copied per step: the C actions point at the same FMU functions, value references
+and numpy buffers as the Python actions, so both executors read and write the same memory.
+"""
+from __future__ import annotations
+
+import ctypes
+from ctypes import Structure, c_double, c_int, c_int64, c_size_t, c_void_p
+from pathlib import Path
+
+import numpy as np
+
+from harness import cbuild
+
+SOURCE = Path(__file__).with_name("executor.c")
+#: no fused multiply-add: every product and sum rounds as numpy's do in the Python loop
+FLAGS = ("-ffp-contract=off", "-fno-fast-math")
+
+GET_REAL, SET_REAL, GET_DER, SET_DER, GET_INT = range(5)
+OK, DONE, EVENT, FULL, LIMIT = 0, 1, 2, 3, 4
+FMU_ERROR, LOOP, NONFINITE = -1, -2, -3
+
+
+class NativeUnavailable(Exception):
+    """The executor cannot be built or loaded here (the reason is the message)."""
+
+
+class Action(Structure):
+    _fields_ = [("fn", c_void_p), ("handle", c_void_p), ("vrs", c_void_p), ("n", c_size_t),
+                ("orders", c_void_p), ("ptr", c_void_p), ("srcbuf", c_void_p), ("src", c_void_p),
+                ("dst", c_void_p), ("a", c_void_p), ("b", c_void_p), ("ibuf", c_void_p),
+                ("kind", c_int), ("id", c_int), ("slot", c_int), ("pad", c_int)]
+
+
+class Segment(Structure):
+    _fields_ = [("loop", c_int), ("torn0", c_int), ("ntorn", c_int), ("body0", c_int),
+                ("nbody", c_int)]
+
+
+class Stepper(Structure):
+    _fields_ = [("fn", c_void_p), ("handle", c_void_p), ("id", c_int), ("pad", c_int)]
+
+
+class ProgramStruct(Structure):
+    _fields_ = [("actions", c_void_p), ("segments", c_void_p), ("nsegments", c_int),
+                ("dsegments", c_void_p), ("ndsegments", c_int),
+                ("jsets0", c_int), ("njsets", c_int), ("jgets0", c_int), ("njgets", c_int),
+                ("jdsets0", c_int), ("njdsets", c_int), ("jdgets0", c_int), ("njdgets", c_int),
+                ("extras0", c_int), ("nextras", c_int),
+                ("steppers", c_void_p), ("nsteppers", c_int), ("ncols", c_int),
+                ("row_idx", c_void_p), ("row_scale", c_void_p), ("row_offset", c_void_p),
+                ("values", c_void_p), ("times", c_void_p), ("rows", c_void_p),
+                ("row_cap", c_int), ("pad", c_int)]
+
+
+class State(Structure):
+    _fields_ = [("time", c_double), ("grid_t0", c_double), ("step", c_double), ("eps", c_double),
+                ("end", c_double), ("until", c_double), ("k", c_int64),
+                ("events_on", c_int), ("has_event", c_int), ("te", c_double),
+                ("record", c_int), ("has_interval", c_int),
+                ("start", c_double), ("interval", c_double), ("next_out", c_double),
+                ("same_point", c_double),
+                ("iterate", c_int), ("max_iterations", c_int), ("tolerance", c_double),
+                ("jacobi", c_int), ("extrapolate", c_int), ("check_finite", c_int),
+                ("nrows", c_int), ("wall_limit", c_double),
+                ("points", c_int64), ("max_points", c_int64),
+                ("pause_at", c_double),
+                ("err_status", c_int), ("err_id", c_int), ("err_phase", c_int),
+                ("err_segment", c_int), ("err_slot", c_int), ("err_derivative", c_int),
+                ("err_residual", c_double), ("t_from", c_double), ("t_to", c_double)]
+
+
+_lib = None
+_failure: str | None = None
+
+
+def library():
+    """The executor's shared library, built (or found in the cache) and loaded once per process.
+
+    Raises `NativeUnavailable` with the reason (no compiler, a failed build, a layout mismatch)."""
+    global _lib, _failure
+    if _lib is not None:
+        return _lib
+    try:
+        path = cbuild.build("gridsync_executor", {"executor.c": SOURCE.read_text()}, flags=FLAGS)
+        lib = ctypes.CDLL(str(path))
+    except (cbuild.CompilerNotFound, cbuild.CompileError, OSError) as exc:
+        raise NativeUnavailable(str(exc).splitlines()[0]) from None
+    sizes = (c_int64 * 5)()
+    lib.gs_sizes(sizes)
+    expected = [ctypes.sizeof(s) for s in (Action, Segment, Stepper, ProgramStruct, State)]
+    if list(sizes) != expected:
+        raise NativeUnavailable(f"structure layout mismatch (C {list(sizes)}, Python {expected})")
+    for name in ("gs_span", "gs_finish_point", "gs_record_row"):
+        fn = getattr(lib, name)
+        fn.restype = c_int
+        fn.argtypes = [c_void_p, c_void_p]
+    _lib = lib
+    return lib
+
+
+def address(obj) -> int | None:
+    """The address behind a ctypes pointer, array, function or numpy array (None for None)."""
+    if obj is None:
+        return None
+    if isinstance(obj, np.ndarray):
+        return obj.ctypes.data
+    if isinstance(obj, ctypes.Array):
+        return ctypes.addressof(obj)
+    return ctypes.cast(obj, c_void_p).value
+
+
+class Program:
+    """The C program of one master: actions, segments, steppers, the row buffer.
+
+    `meta[id]` is ``(instance, function name, timed)`` of the call with that id, for error
+    messages (`timed`: the Python loop reports its time: all but the recording's reads);
+    `loops[g]` / `dloops[g]` the `Loop` of value / derivative segment g."""
+
+    def __init__(self, values: np.ndarray, dvalues: np.ndarray, row_capacity: int):
+        self._keep: list = []                # everything the C side points into
+        self.values, self.dvalues = values, dvalues
+        self.actions: list[Action] = []
+        self.meta: list[tuple] = []
+        self.segments: list[Segment] = []
+        self.dsegments: list[Segment] = []
+        self.loops: list = []
+        self.dloops: list = []
+        self.ranges: dict[str, tuple[int, int]] = {}
+        self.steppers: list[Stepper] = []
+        self.row_capacity = row_capacity
+
+    def _meta_id(self, inst, fname: str, timed: bool = True) -> int:
+        self.meta.append((inst, fname, timed))
+        return len(self.meta) - 1
+
+    def _value_action(self, action: tuple, kind: int) -> Action:
+        fn, handle, vrs_, n, ptr_, copy, inst, fname = action
+        a = Action(fn=address(fn), handle=handle.value, vrs=address(vrs_), n=n.value,
+                   ptr=address(ptr_), kind=kind, id=self._meta_id(inst, fname), slot=-1)
+        if kind == GET_REAL:
+            a.slot = (address(ptr_) - self.values.ctypes.data) // self.values.itemsize
+        if copy is not None:
+            src, dst, mul, add = copy
+            a.srcbuf, a.src, a.dst = self.values.ctypes.data, address(src), address(dst)
+            a.a, a.b = address(mul), address(add)
+            self._keep.append(copy)
+        self._keep.append(action)
+        return a
+
+    def _derivative_action(self, action: tuple) -> Action:
+        fn, handle, vrs_, n, orders, ptr_, copy, inst, fname = action
+        kind = GET_DER if fname == "fmi2GetRealOutputDerivatives" else SET_DER
+        a = Action(fn=address(fn), handle=handle.value, vrs=address(vrs_), n=n.value,
+                   orders=address(orders), ptr=address(ptr_), kind=kind,
+                   id=self._meta_id(inst, fname), slot=-1)
+        if copy is not None:
+            src, dst, mul = copy
+            a.srcbuf, a.src, a.dst, a.a = (self.dvalues.ctypes.data, address(src), address(dst),
+                                           address(mul))
+            self._keep.append(copy)
+        self._keep.append(action)
+        return a
+
+    def _add(self, name: str, actions: list[Action]) -> tuple[int, int]:
+        first = len(self.actions)
+        self.actions += actions
+        self.ranges[name] = (first, len(actions))
+        return first, len(actions)
+
+    def value_pass(self, segments, jacobi_sets, jacobi_gets) -> None:
+        def kind(a):
+            return GET_REAL if a[7] == "fmi2GetReal" else SET_REAL
+        for loop, torn, body in segments:
+            t0, nt = self._add("", [self._value_action(a, kind(a)) for a in torn])
+            b0, nb = self._add("", [self._value_action(a, kind(a)) for a in body])
+            self.segments.append(Segment(int(loop is not None), t0, nt, b0, nb))
+            self.loops.append(loop)
+        self._add("jsets", [self._value_action(a, SET_REAL) for a in jacobi_sets])
+        self._add("jgets", [self._value_action(a, GET_REAL) for a in jacobi_gets])
+
+    def derivative_pass(self, segments, jacobi_sets, jacobi_gets) -> None:
+        for loop, torn, body in segments:
+            t0, nt = self._add("", [self._derivative_action(a) for a in torn])
+            b0, nb = self._add("", [self._derivative_action(a) for a in body])
+            self.dsegments.append(Segment(int(loop is not None), t0, nt, b0, nb))
+            self.dloops.append(loop)
+        self._add("jdsets", [self._derivative_action(a) for a in jacobi_sets])
+        self._add("jdgets", [self._derivative_action(a) for a in jacobi_gets])
+
+    def recording(self, extra_reads, row_idx, row_affine, ncols: int) -> None:
+        acts = []
+        for action in extra_reads:
+            fn, handle, vrs_, n, ptr_, conv, inst, fname = action
+            a = Action(fn=address(fn), handle=handle.value, vrs=address(vrs_), n=n.value,
+                       ptr=address(ptr_), id=self._meta_id(inst, fname, False), slot=-1)
+            if conv is None:
+                a.kind = GET_REAL
+                a.slot = (address(ptr_) - self.values.ctypes.data) // self.values.itemsize
+            else:
+                a.kind, a.ibuf, a.dst = GET_INT, address(conv[0]), address(conv[1])
+            self._keep.append(action)
+            acts.append(a)
+        self._add("extras", acts)
+        self.row_idx = np.ascontiguousarray(row_idx, dtype=np.intp)
+        self.row_affine = None if row_affine is None else tuple(
+            np.ascontiguousarray(x, dtype=float) for x in row_affine)
+        self.ncols = ncols
+        self.times = np.zeros(self.row_capacity)
+        self.rows = np.zeros((self.row_capacity, max(1, ncols)))
+
+    def stepper(self, fn, handle, inst) -> None:
+        self.steppers.append(Stepper(fn=address(fn), handle=handle.value,
+                                     id=self._meta_id(inst, "fmi2DoStep")))
+
+    def finish(self) -> ProgramStruct:
+        """The C structure (valid while this object lives)."""
+        def array(kind, items):
+            arr = (kind * max(1, len(items)))(*items)
+            self._keep.append(arr)
+            return ctypes.addressof(arr)
+        r = self.ranges
+        p = ProgramStruct(
+            actions=array(Action, self.actions),
+            segments=array(Segment, self.segments), nsegments=len(self.segments),
+            dsegments=array(Segment, self.dsegments), ndsegments=len(self.dsegments),
+            jsets0=r["jsets"][0], njsets=r["jsets"][1], jgets0=r["jgets"][0], njgets=r["jgets"][1],
+            jdsets0=r.get("jdsets", (0, 0))[0], njdsets=r.get("jdsets", (0, 0))[1],
+            jdgets0=r.get("jdgets", (0, 0))[0], njdgets=r.get("jdgets", (0, 0))[1],
+            extras0=r["extras"][0], nextras=r["extras"][1],
+            steppers=array(Stepper, self.steppers), nsteppers=len(self.steppers),
+            ncols=self.ncols, row_idx=self.row_idx.ctypes.data,
+            row_scale=None if self.row_affine is None else self.row_affine[0].ctypes.data,
+            row_offset=None if self.row_affine is None else self.row_affine[1].ctypes.data,
+            values=self.values.ctypes.data, times=self.times.ctypes.data,
+            rows=self.rows.ctypes.data, row_cap=self.row_capacity)
+        self.struct = p
+        return p
+
+
+__all__ = ["NativeUnavailable", "Program", "State", "library"]
