@@ -1,21 +1,72 @@
-"""A recorder that streams rows to CSV as the master produces them.
+"""A recorder that streams rows to CSV in chunks while the master runs.
 
-Each row is written and flushed at once, so a run that fails part way leaves every row up to the
-failure on disk. At close the CSV is also converted to Parquet when pyarrow is importable.
+Rows are written in chunks: `write(t, row)` buffers a row and the buffer goes to disk (written
+and flushed) when it holds `CHUNK_ROWS` rows or `CHUNK_SECONDS` s of wall time have passed
+since the last write to disk; `write_rows(times, rows)` (the native executor's chunks) goes to
+disk at once. So a run that dies part way (even a crash of the process) loses at most the rows
+of one chunk: 1000 rows or 0.1 s of wall time, whichever comes first; a failure the master
+reports (an FMU's fmi2Error, a loop that does not converge, Ctrl-C) closes the recorder and
+loses nothing. Numbers are written as "%.17g" (every double round-trips), by a small C
+formatter when a C compiler is available (the same bytes, ~10x faster), else by Python.
+At close the CSV is also converted to Parquet when pyarrow is importable (so results.parquet
+exists only after the run ended, failed or not; the CSV is the copy a crash leaves).
 """
 from __future__ import annotations
 
+import ctypes
+import time
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
+from harness import cbuild
+
 CSV = "results.csv"
 PARQUET = "results.parquet"
+#: the most rows a crash can lose: one chunk
+CHUNK_ROWS = 1000
+CHUNK_SECONDS = 0.1
+#: bytes one formatted number takes at most ("-1.2345678901234567e-308" and a comma)
+_NUMBER_BYTES = 25
+
+_formatter = None
+
+
+def native_formatter():
+    """The C row formatter (csvformat.c), or None when it cannot be built here."""
+    global _formatter
+    if _formatter is None:
+        try:
+            source = Path(__file__).with_name("csvformat.c").read_text()
+            lib = ctypes.CDLL(str(cbuild.build("gridsync_csvformat", {"csvformat.c": source},
+                                               flags=("-ffp-contract=off",))))
+            fn = lib.csv_rows
+            fn.restype = ctypes.c_int64
+            fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64,
+                           ctypes.c_void_p]
+            _formatter = (fn, lib)
+        except (cbuild.CompilerNotFound, cbuild.CompileError, OSError):
+            _formatter = False
+    return _formatter or None
+
+
+def format_rows(times: np.ndarray, rows: np.ndarray, row_format: str) -> bytes:
+    """CSV lines of `times` and the 2-D `rows`, numbers as "%.17g"."""
+    native = native_formatter()
+    if native is None:
+        return "".join(row_format % (t, *r) for t, r in zip(times.tolist(), rows.tolist())).encode()
+    times = np.ascontiguousarray(times, dtype=float)
+    rows = np.ascontiguousarray(rows, dtype=float)
+    n, m = rows.shape
+    out = ctypes.create_string_buffer(max(1, n * (m + 1) * _NUMBER_BYTES + n))
+    size = native[0](times.ctypes.data, rows.ctypes.data, n, m, out)
+    return out.raw[:size]
 
 
 class CsvRecorder:
-    """`open(names)`, `write(t, row)`, `close()`: the master's recorder interface."""
+    """`open(names)`, `write(t, row)`, `write_rows(times, rows)`, `close()`: the master's
+    recorder interface."""
 
     def __init__(self, folder: str | Path, parquet: bool = True):
         self.folder = Path(folder)
@@ -28,32 +79,72 @@ class CsvRecorder:
         self._parquet = parquet
         self._file = None
         self._format = ""
+        self._times = np.zeros(0)
+        self._buffer = np.zeros((0, 0))
+        self._pending = 0
+        self._last_flush = 0.0
 
     def open(self, names: Sequence[str]) -> None:
         self.folder.mkdir(parents=True, exist_ok=True)
         self.names = list(names)
-        self._file = open(self.path, "w", encoding="utf-8", newline="")
-        self._file.write(",".join(["time", *self.names]) + "\n")
+        self._file = open(self.path, "wb")
+        self._file.write((",".join(["time", *self.names]) + "\n").encode())
         self._file.flush()
         # repr-exact floats: 17 significant digits round-trip a double
         self._format = ",".join(["%.17g"] * (len(self.names) + 1)) + "\n"
+        self._times = np.zeros(CHUNK_ROWS)
+        self._buffer = np.zeros((CHUNK_ROWS, len(self.names)))
+        self._pending = 0
+        self._last_flush = time.monotonic()
 
     def write(self, t: float, row) -> None:
-        self._file.write(self._format % (t, *row))
-        self._file.flush()
+        """One row (copied: the caller may reuse `row`); on disk within one chunk."""
+        k = self._pending
+        self._times[k] = t
+        self._buffer[k] = row
+        self._pending = k + 1
         self.rows += 1
-        self.last_time, self.last_row = float(t), np.array(row, dtype=float)
+        self.last_time = float(t)
+        if self._pending == CHUNK_ROWS or time.monotonic() - self._last_flush >= CHUNK_SECONDS:
+            self.flush()
+
+    def write_rows(self, times: np.ndarray, rows: np.ndarray) -> None:
+        """A chunk of rows (``rows[i]`` at ``times[i]``), written to disk at once."""
+        if len(times) == 0:
+            return
+        self.flush()
+        self._write(np.asarray(times), np.asarray(rows))
+        self.rows += len(times)
+        self.last_time = float(times[-1])
+        self.last_row = np.array(rows[-1], dtype=float)
+
+    def flush(self) -> None:
+        """The buffered rows to disk."""
+        if self._pending:
+            n, self._pending = self._pending, 0
+            self.last_row = self._buffer[n - 1].copy()
+            self._write(self._times[:n], self._buffer[:n])
+        self._last_flush = time.monotonic()
+
+    def _write(self, times: np.ndarray, rows: np.ndarray) -> None:
+        self._file.write(format_rows(times, rows, self._format))
+        self._file.flush()
 
     def close(self) -> None:
         if self._file is None:
             return
-        self._file.close()
-        self._file = None
+        try:
+            self.flush()
+        finally:
+            self._file.close()
+            self._file = None
         if self._parquet:
             self.parquet_path = write_parquet(self.path)
 
     @property
     def final_values(self) -> dict[str, float]:
+        if self._pending:
+            return {n: float(v) for n, v in zip(self.names, self._buffer[self._pending - 1])}
         if self.last_row is None:
             return {}
         return {n: float(v) for n, v in zip(self.names, np.asarray(self.last_row, dtype=float))}

@@ -11,20 +11,57 @@ from harness.results.summary import write_summary
 from harness.results.writer import CsvRecorder
 
 
-def test_rows_are_on_disk_before_close(tmp_path):
+def test_rows_are_on_disk_within_one_chunk(tmp_path, monkeypatch):
+    """A crash loses at most one chunk: CHUNK_ROWS rows or CHUNK_SECONDS of wall time."""
+    from harness.results import writer
+    clock = [0.0]
+    monkeypatch.setattr(writer.time, "monotonic", lambda: clock[0])
     rec = CsvRecorder(tmp_path)
     rec.open(["a.x", "b.y"])
     row = np.zeros(2)
+
+    def lines():
+        return (tmp_path / "results.csv").read_text().splitlines()
     for k in range(3):
         row[:] = (k, 0.1 * k)                  # the master reuses one buffer
         rec.write(k * 1e-3, row)
-    lines = (tmp_path / "results.csv").read_text().splitlines()
-    assert lines[0] == "time,a.x,b.y" and len(lines) == 4     # nothing waits for close()
+    assert lines() == ["time,a.x,b.y"]          # buffered: less than a chunk, no time passed
     assert rec.final_values == {"a.x": 2.0, "b.y": pytest.approx(0.2)}
+    clock[0] = writer.CHUNK_SECONDS             # the chunk's wall time is up: the next row flushes
+    row[:] = (3, 0.3)
+    rec.write(3e-3, row)
+    assert len(lines()) == 5
+    for k in range(4, 4 + writer.CHUNK_ROWS):   # a full chunk goes to disk without waiting
+        row[:] = (k, 0.1 * k)
+        rec.write(k * 1e-3, row)
+    assert len(lines()) == 1 + 4 + writer.CHUNK_ROWS
+    rec.write_rows(np.array([5.0, 6.0]), np.array([[1.0, 2.0], [3.0, 4.0]]))
+    assert lines()[-1] == "6,3,4" and rec.rows == 6 + writer.CHUNK_ROWS
     rec.close()
     df = pd.read_csv(tmp_path / "results.csv")
-    np.testing.assert_array_equal(df["b.y"], [0.0, 0.1, 0.2])   # %.17g round-trips doubles
+    np.testing.assert_array_equal(df["b.y"][:3], [0.0, 0.1, 0.2])   # %.17g round-trips doubles
     pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "results.parquet"), df)
+
+
+def test_native_and_python_formatting_are_the_same_bytes(monkeypatch):
+    """The C formatter writes what "%.17g" writes, on every kind of double."""
+    from harness.results import writer
+    if writer.native_formatter() is None:
+        pytest.skip("no C compiler: only the Python formatter exists here")
+    rng = np.random.default_rng(3)
+    special = [0.0, -0.0, 0.1, 1 / 3, 1e16, 1e17, 99999999999999999.0, 1e-11, 9.99999999999e-12,
+               1e-7, 1e-5, 1e-4, math.pi, -1e-300, 2.0 ** -1074, 1e308, math.inf, -math.inf,
+               math.nan, 0.5, 2.5]
+    powers = 10.0 ** np.arange(-20, 25)
+    values = np.concatenate([rng.standard_normal(50_000) * 10.0 ** rng.integers(-15, 20, 50_000),
+                             special, powers, np.nextafter(powers, 0), np.nextafter(powers, np.inf),
+                             rng.integers(0, 2 ** 53, 2000).astype(float), np.sin(np.arange(5000.0))])
+    rows = values.reshape(-1, 1)
+    times = np.arange(len(values)) * 1e-4
+    fmt = "%.17g,%.17g\n"
+    native = writer.format_rows(times, rows, fmt)
+    monkeypatch.setattr(writer, "_formatter", False)
+    assert writer.format_rows(times, rows, fmt) == native
 
 
 def test_exact_round_trip_of_doubles(tmp_path):

@@ -1,0 +1,124 @@
+/* CSV rows of doubles, each number exactly as C's and Python's "%.17g" writes it (17
+ * significant digits, correctly rounded: every double round-trips), but without printf's
+ * multi-precision path for the common magnitudes 1e-11 <= |x| < 1e17: there the 17 digits are
+ * the exact product m * 5^q * 2^(q+e) of the double m * 2^e, in 128-bit integers, rounded
+ * half to even. Everything else (0, tiny, huge, inf, nan) goes through snprintf.
+ */
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+#define EXPORT __attribute__((visibility("default")))
+
+typedef unsigned __int128 u128;
+
+static const uint64_t P10_16 = 10000000000000000ULL;      /* 10^16 */
+static const uint64_t P10_17 = 100000000000000000ULL;     /* 10^17 */
+
+/* |x| * 10^q for |x| = m * 2^e, 0 <= q <= 27, exactly: its floor, and rounded half to even */
+static void scaled(uint64_t m, int e, int q, uint64_t *floor_out, uint64_t *round_out)
+{
+    static const uint64_t p5[28] = {
+        1ULL, 5ULL, 25ULL, 125ULL, 625ULL, 3125ULL, 15625ULL, 78125ULL, 390625ULL, 1953125ULL,
+        9765625ULL, 48828125ULL, 244140625ULL, 1220703125ULL, 6103515625ULL, 30517578125ULL,
+        152587890625ULL, 762939453125ULL, 3814697265625ULL, 19073486328125ULL,
+        95367431640625ULL, 476837158203125ULL, 2384185791015625ULL, 11920928955078125ULL,
+        59604644775390625ULL, 298023223876953125ULL, 1490116119384765625ULL,
+        7450580596923828125ULL};
+    u128 p = (u128)m * p5[q];               /* < 2^53 * 5^27 < 2^116 */
+    int shift = q + e;
+    if (shift >= 0) {                       /* an integer: callers keep it below 10^17 */
+        u128 v = shift < 64 ? p << shift : (u128)P10_17 << 1;
+        uint64_t w = v > (u128)P10_17 * 2 ? P10_17 * 2 : (uint64_t)v;
+        *floor_out = *round_out = w;
+        return;
+    }
+    int s = -shift;
+    if (s >= 120) { *floor_out = *round_out = 0; return; }
+    u128 d = p >> s;
+    u128 rem = p - (d << s);
+    u128 half = (u128)1 << (s - 1);
+    *floor_out = (uint64_t)d;
+    if (rem > half || (rem == half && (d & 1))) d += 1;
+    *round_out = (uint64_t)d;
+}
+
+static int slow(double x, char *out)
+{
+    if (isnan(x)) { memcpy(out, "nan", 3); return 3; }
+    return snprintf(out, 32, "%.17g", x);
+}
+
+/* One number; returns its length (at most 24 characters). */
+static int format17(double x, char *out)
+{
+    double ax = fabs(x);
+    if (!(ax >= 1e-11 && ax < 1e17)) return slow(x, out);
+    int e2;
+    double fr = frexp(ax, &e2);             /* ax = fr * 2^e2, 0.5 <= fr < 1 */
+    uint64_t m = (uint64_t)ldexp(fr, 53);   /* exact: 53 bits */
+    int e = e2 - 53;
+    int X = (int)floor(log10(ax));          /* the decimal exponent, maybe off by one */
+    uint64_t fl = 0, d = 0;
+    for (int tries = 0; ; tries++) {        /* X = floor(log10(|x|)), exactly */
+        int q = 16 - X;
+        if (tries == 3 || q < 0 || q > 27) return slow(x, out);
+        scaled(m, e, q, &fl, &d);
+        if (fl >= P10_17) X += 1;
+        else if (fl < P10_16) X -= 1;
+        else break;
+    }
+    if (d == P10_17) { d = P10_16; X += 1; }   /* rounding carried into a new digit */
+    char dig[17];
+    for (int i = 16; i >= 0; i--) { dig[i] = (char)('0' + d % 10); d /= 10; }
+    int nd = 17;
+    while (nd > 1 && dig[nd - 1] == '0') nd--;     /* %g drops trailing zeros */
+    char *o = out;
+    if (x < 0) *o++ = '-';
+    if (X < -4 || X >= 17) {
+        *o++ = dig[0];
+        if (nd > 1) { *o++ = '.'; memcpy(o, dig + 1, nd - 1); o += nd - 1; }
+        *o++ = 'e';
+        int ex = X;
+        if (ex < 0) { *o++ = '-'; ex = -ex; } else *o++ = '+';
+        if (ex < 10) *o++ = '0';
+        if (ex >= 100) { *o++ = (char)('0' + ex / 100); ex %= 100; *o++ = (char)('0' + ex / 10); }
+        else if (ex >= 10) *o++ = (char)('0' + ex / 10);
+        *o++ = (char)('0' + ex % 10);
+    } else if (X >= 0) {
+        memcpy(o, dig, X + 1); o += X + 1;
+        if (nd > X + 1) { *o++ = '.'; memcpy(o, dig + X + 1, nd - X - 1); o += nd - X - 1; }
+    } else {
+        *o++ = '0'; *o++ = '.';
+        for (int i = 0; i < -X - 1; i++) *o++ = '0';
+        memcpy(o, dig, nd); o += nd;
+    }
+    return (int)(o - out);
+}
+
+/* Rows "t,v1,...,vn\n" for times[r], rows[r*ncols ...] into out; the bytes written.
+ * out must hold nrows * (ncols + 1) * 25 bytes. */
+EXPORT int64_t csv_rows(const double *times, const double *rows, int64_t nrows, int64_t ncols,
+                        char *out)
+{
+    char *o = out;
+    for (int64_t r = 0; r < nrows; r++) {
+        o += format17(times[r], o);
+        const double *row = rows + r * ncols;
+        for (int64_t j = 0; j < ncols; j++) {
+            *o++ = ',';
+            o += format17(row[j], o);
+        }
+        *o++ = '\n';
+    }
+    return (int64_t)(o - out);
+}
+
+/* The same for single numbers (tests). */
+EXPORT int format_double(double x, char *out)
+{
+    int n = format17(x, out);
+    out[n] = 0;
+    return n;
+}
