@@ -1,7 +1,11 @@
 """Master overhead per FMU-step: GridSync's master against libcosim and Ecos on the same FMUs.
 
-    python benchmarks/master_overhead.py [--steps 2000] [--repeat 3] [--n 2 50] [--no-peers]
-                                         [--clock cpu|wall]
+    python benchmarks/master_overhead.py [--steps 2000] [--repeat 3] [--n 2 50 200 1000]
+                                         [--no-peers] [--python] [--clock cpu|wall]
+
+For the peers' best case run it pinned to one core: `taskset -c 0 python benchmarks/...`
+(libcosim steps FMUs on worker threads; on one core they cost no migrations or wake-ups, and the
+CPU clock counts every thread anyway). The output says which CPUs the process may use.
 
 Chains of N FMUs (output of FMU k -> input of FMU k+1), stepped with a fixed step; only the
 stepping is timed (set-up and initialization are not), best of `--repeat` runs.
@@ -14,7 +18,9 @@ stepping is timed (set-up and initialization are not), best of `--repeat` runs.
   total time minus that.
 Peers (pip install libcosimpy==0.0.6 ecospy==0.7.2 tbb==2023.2.0): ecospy's library needs
 libtbb.so.12 from the tbb wheel, loaded here with RTLD_GLOBAL before ecospy is imported (the
-same effect as LD_PRELOAD). Both peers couple in Jacobi fashion; GridSync is timed in both modes.
+same effect as LD_PRELOAD). Both peers couple in Jacobi fashion; GridSync is timed in both modes
+with its default native executor (`--python` adds the Python reference loop), stepping with
+`Master.advance(steps)`: the run loop without recording, as the peers are timed.
 Clock: `cpu` (default) is the CPU time of this process, all threads included (libcosim steps
 FMUs on worker threads), which other processes on a shared machine do not inflate; `wall` is
 elapsed time.
@@ -40,6 +46,7 @@ from harness.master.engine import Master  # noqa: E402
 from harness.master.system import Component, Connection, Options, System  # noqa: E402
 
 STEP = {"Gain": 1e-3, "VSC": 50e-6}
+PEER_PACKAGE = {"libcosim": "libcosimpy", "ecos": "ecospy"}
 clock = time.process_time
 PORTS = {"Gain": [("y", "u")], "VSC": [("i_re", "u_re"), ("i_im", "u_im")]}
 PARAMS = {"Gain": {"a": 0.5, "w": 1.0}, "VSC": {}}
@@ -71,18 +78,18 @@ def timed(run, repeat: int) -> float:
 
 
 # ----------------------------------------------------------------------------------- GridSync
-def gridsync(fmu: Path, kind: str, n: int, steps: int, coupling: str) -> float:
+def gridsync(fmu: Path, kind: str, n: int, steps: int, coupling: str, engine: str) -> float:
     comps = tuple(Component(f"m{k}", fmu, PARAMS[kind]) for k in range(n))
     conns = tuple(Connection(f"m{k}.{o}", f"m{k + 1}.{i}")
                   for k in range(n - 1) for o, i in PORTS[kind])
     master = Master(System(comps, conns, options=Options(
-        stop=1e9, step=STEP[kind], coupling=coupling, initialization="none")))
+        stop=1e9, step=STEP[kind], coupling=coupling, initialization="none", engine=engine)))
     try:
         master.initialize()
-        step = master.step
+        if master.engine != engine:
+            raise RuntimeError(f"GridSync: the {engine} executor did not run: {master.notes[-1]}")
         t0 = clock()
-        for _ in range(steps):
-            step()
+        master.advance(steps)
         return clock() - t0
     finally:
         master.close()
@@ -193,9 +200,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--n", type=int, nargs="+", default=[2, 50])
+    parser.add_argument("--n", type=int, nargs="+", default=[2, 50, 200, 1000])
     parser.add_argument("--vsc", type=Path, default=ROOT / "fmus" / "VSC.fmu")
     parser.add_argument("--no-peers", action="store_true")
+    parser.add_argument("--python", action="store_true",
+                        help="also time GridSync's Python reference loop")
     parser.add_argument("--clock", choices=("cpu", "wall"), default="cpu")
     args = parser.parse_args(argv)
     global clock
@@ -235,31 +244,36 @@ def main(argv: list[str] | None = None) -> int:
                     fmu_own = max(0.0, timed(lambda: bare(fmu, kind, n, args.steps), args.repeat)
                                   - timed(lambda: bare(fmus["Gain"], "Gain", n, args.steps),
                                           args.repeat)) * per
-                totals = {
-                    "gridsync gauss-seidel": timed(lambda: gridsync(fmu, kind, n, args.steps,
-                                                                    "gauss-seidel"), args.repeat),
-                    "gridsync jacobi": timed(lambda: gridsync(fmu, kind, n, args.steps, "jacobi"),
-                                             args.repeat),
-                }
+                totals = {}
+                for engine in ("native", "python") if args.python else ("native",):
+                    tag = "" if engine == "native" else " py"
+                    for coupling in ("gauss-seidel", "jacobi"):
+                        totals[f"gridsync {coupling}{tag}"] = timed(
+                            lambda: gridsync(fmu, kind, n, args.steps, coupling, engine),
+                            args.repeat)
                 for name, peer in peers.items():
                     totals[name] = timed(lambda: peer(fmu, kind, n, args.steps), args.repeat)
                 rows.append((kind, n, fmu_own, {k: v * per for k, v in totals.items()}))
 
     tools = list(rows[0][3])
+    cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
     print(f"\nMaster overhead, us per FMU-step ({args.clock} time, {args.steps} steps, best of "
-          f"{args.repeat}; "
-          "overhead = total - FMU's own time; ratio = overhead / fastest peer's)")
-    head = f"{'chain':6} {'N':>3} {'FMU own':>8} " + " ".join(f"{t:>22}" for t in tools)
+          f"{args.repeat}; overhead = total - FMU's own time; ratio = overhead / Ecos's)")
+    print(f"how they ran: one process, CPUs {cpus or 'unknown'}; GridSync native executor "
+          "(gridsync ... py: the Python loop); peers "
+          + (", ".join(f"{p} {importlib.metadata.version(PEER_PACKAGE[p])}" for p in peers)
+             or "none") + ", Jacobi, their default settings, same FMUs and steps")
+    head = f"{'chain':6} {'N':>4} {'FMU own':>8} " + " ".join(f"{t:>24}" for t in tools)
     print(head)
     print("-" * len(head))
     for kind, n, fmu_own, totals in rows:
         over = {t: max(totals[t] - fmu_own, 0.0) for t in tools}
-        peer_best = min((over[t] for t in tools if not t.startswith("gridsync")), default=None)
+        ref = over.get("ecos")
         cells = []
         for t in tools:
-            ratio = f" ({over[t] / peer_best:4.2f}x)" if peer_best else ""
-            cells.append(f"{over[t]:8.3f}{ratio:>9}".rjust(22))
-        print(f"{kind:6} {n:>3} {fmu_own:8.3f} " + " ".join(cells))
+            ratio = f" ({over[t] / ref:4.2f}x)" if ref else ""
+            cells.append(f"{over[t]:8.3f}{ratio:>9}".rjust(24))
+        print(f"{kind:6} {n:>4} {fmu_own:8.3f} " + " ".join(cells))
     return 0
 
 
