@@ -197,3 +197,21 @@ def test_without_a_compiler_the_python_loop_runs_with_a_note(fmu, monkeypatch, t
     reference = ListRecorder()
     Master(with_engine(loop_system(fmu, "iterate"), "python")).run(reference)
     np.testing.assert_array_equal(np.array(rec.rows), np.array(reference.rows))
+
+
+def test_the_engine_key_of_a_scenario(tmp_path):
+    from harness.errors import UserError
+    from harness.scenario.load import load
+    from harness.scenario.powersystem import options
+    path = ROOT / "scenarios" / "case_a_ffc.toml"
+    assert options(load(path, []).model).engine == "native"              # the default
+    assert options(load(path, ["simulation.engine='python'"]).model).engine == "python"
+    text = path.read_text().replace("step = 50e-6", 'step = 50e-6\nengine = "fortran"')
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    line = next(i for i, s in enumerate(text.splitlines(), 1) if s.startswith("engine"))
+    with pytest.raises(UserError) as err:
+        load(bad, [])
+    msg = str(err.value)
+    assert f"bad.toml:{line}:" in msg and "simulation.engine" in msg
+    assert "'native'" in msg and "'python'" in msg
