@@ -13,6 +13,8 @@ Figures per case and executor, best of `--repeat` (wall time, as `cosim run` rep
   loop_s      the stepping and writing alone (after `initialize()`)
   per sim s   run_s per simulated second
   us/FMU-step loop_s / (points * FMUs): master, FMUs and writing together
+  FMU share   of loop_s, the wall time inside the FMUs' functions (doStep, get, set), from one
+              more native run with the executor's timers on (they add ~50 ns per FMU call)
 Both executors must give the same rows (checked here on the last run of each).
 """
 from __future__ import annotations
@@ -57,17 +59,21 @@ def plant_toml(n: int, stop: float) -> str:
     return "\n".join(lines)
 
 
-def run_once(system, folder: Path) -> tuple[float, float, int, Path]:
-    """(run_s, loop_s, points, csv) of one run."""
+def run_once(system, folder: Path, profile: bool = False) -> tuple[float, float, int, Path, float]:
+    """(run_s, loop_s, points, csv, seconds inside FMU calls (profile only)) of one run."""
     t0 = time.perf_counter()
     master = Master(system)
     master.initialize()
+    native = master._native            # the executor's timers: a benchmark-only switch
+    if profile and native is not None:
+        native.state.profile = 1
     t1 = time.perf_counter()
     recorder = CsvRecorder(folder)
     master.run(recorder)
     t2 = time.perf_counter()
     o = system.options
-    return t2 - t0, t2 - t1, round((o.stop - o.start) / o.step), recorder.path
+    fmu_s = native.state.fmu_seconds if profile and native is not None else float("nan")
+    return t2 - t0, t2 - t1, round((o.stop - o.start) / o.step), recorder.path, fmu_s
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -99,18 +105,20 @@ def main(argv: list[str] | None = None) -> int:
                 sysx = replace(system, options=replace(system.options, engine=engine))
                 best = None
                 for r in range(args.repeat):
-                    run_s, loop_s, points, csv = run_once(sysx, tmp / f"{name}_{engine}_{r}")
+                    run_s, loop_s, points, csv, _ = run_once(sysx, tmp / f"{name}_{engine}_{r}")
                     if best is None or run_s < best[0]:
                         best = (run_s, loop_s, points)
                 frames[engine] = pd.read_csv(csv)
                 result[engine] = best
+            _, loop_s, _, _, fmu_s = run_once(system, tmp / f"{name}_profiled", profile=True)
+            result["fmu share"] = fmu_s / loop_s
             same = frames["native"].equals(frames["python"])
             rows.append((name, n_fmus, sim_s, result, same))
 
     print(f"\nScenarios, wall time, best of {args.repeat} (run_s as `cosim run` reports it; "
           "us/FMU-step = loop_s / (points * FMUs))")
     head = (f"{'case':6} {'FMUs':>4} {'engine':7} {'run_s':>8} {'per sim s':>10} {'loop_s':>8} "
-            f"{'us/FMU-step':>12} {'speed-up':>9} {'same rows':>9}")
+            f"{'us/FMU-step':>12} {'speed-up':>9} {'same rows':>9} {'FMU share':>9}")
     print(head)
     print("-" * len(head))
     for name, n_fmus, sim_s, result, same in rows:
@@ -119,7 +127,8 @@ def main(argv: list[str] | None = None) -> int:
             per = 1e6 * loop_s / max(1, points * n_fmus)
             speed = result["python"][0] / result["native"][0] if engine == "native" else 1.0
             print(f"{name:6} {n_fmus:>4} {engine:7} {run_s:8.3f} {run_s / sim_s:10.3f} "
-                  f"{loop_s:8.3f} {per:12.3f} {speed:8.1f}x {str(same):>9}")
+                  f"{loop_s:8.3f} {per:12.3f} {speed:8.1f}x {str(same):>9} "
+                  + (f"{result['fmu share']:9.0%}" if engine == "native" else ""))
     return 0 if all(same for *_, same in rows) else 1
 
 

@@ -50,16 +50,24 @@ static int slow(double x, char *out)
     return snprintf(out, 32, "%.17g", x);
 }
 
+static const char DIGIT_PAIRS[201] =
+    "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
+    "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
+    "8081828384858687888990919293949596979899";
+
 /* One number; returns its length (at most 24 characters). */
 static int format17(double x, char *out)
 {
     double ax = fabs(x);
     if (!(ax >= 1e-11 && ax < 1e17)) return slow(x, out);
-    int e2;
-    double fr = frexp(ax, &e2);             /* ax = fr * 2^e2, 0.5 <= fr < 1 */
-    uint64_t m = (uint64_t)ldexp(fr, 53);   /* exact: 53 bits */
-    int e = e2 - 53;
-    int X = (int)floor(log10(ax));          /* the decimal exponent, maybe off by one */
+    uint64_t bits;
+    memcpy(&bits, &ax, sizeof bits);
+    int biased = (int)(bits >> 52);                  /* normal here: 1e-11 is far above */
+    uint64_t m = (bits & ((1ULL << 52) - 1)) | (1ULL << 52);
+    int e = biased - 1075;                           /* ax = m * 2^e */
+    /* floor(log10(ax)) is floor((e2 - 1) log10 2) or one more, ax in [2^(e2-1), 2^e2) */
+    int t = (biased - 1023) * 78913;                 /* 78913 / 2^18 ~ log10(2) */
+    int X = t >= 0 ? t >> 18 : -((-t + (1 << 18) - 1) >> 18);
     uint64_t fl = 0, d = 0;
     for (int tries = 0; ; tries++) {        /* X = floor(log10(|x|)), exactly */
         int q = 16 - X;
@@ -70,8 +78,13 @@ static int format17(double x, char *out)
         else break;
     }
     if (d == P10_17) { d = P10_16; X += 1; }   /* rounding carried into a new digit */
-    char dig[17];
-    for (int i = 16; i >= 0; i--) { dig[i] = (char)('0' + d % 10); d /= 10; }
+    char dig[18];
+    dig[0] = (char)('0' + d / P10_16);
+    d %= P10_16;
+    for (int i = 16; i > 0; i -= 2) {
+        memcpy(dig + i - 1, DIGIT_PAIRS + 2 * (d % 100), 2);
+        d /= 100;
+    }
     int nd = 17;
     while (nd > 1 && dig[nd - 1] == '0') nd--;     /* %g drops trailing zeros */
     char *o = out;

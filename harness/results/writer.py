@@ -7,9 +7,10 @@ disk at once. So a run that dies part way (even a crash of the process) loses at
 of one chunk: 1000 rows or 0.1 s of wall time, whichever comes first; a failure the master
 reports (an FMU's fmi2Error, a loop that does not converge, Ctrl-C) closes the recorder and
 loses nothing. Numbers are written as "%.17g" (every double round-trips), by a small C
-formatter when a C compiler is available (the same bytes, ~10x faster), else by Python.
-At close the CSV is also converted to Parquet when pyarrow is importable (so results.parquet
-exists only after the run ended, failed or not; the CSV is the copy a crash leaves).
+formatter when a C compiler is available (the same bytes, several times faster), else by Python.
+When pyarrow is importable the same chunks also go to results.parquet (every column float64,
+row groups of up to `PARQUET_GROUP_VALUES` values); its footer is written at close, so the
+Parquet file is readable once the run has ended, failed or not; the CSV is the copy a crash leaves.
 """
 from __future__ import annotations
 
@@ -27,6 +28,8 @@ PARQUET = "results.parquet"
 #: the most rows a crash can lose: one chunk
 CHUNK_ROWS = 1000
 CHUNK_SECONDS = 0.1
+#: values (rows * columns) buffered for one Parquet row group
+PARQUET_GROUP_VALUES = 1 << 22
 #: bytes one formatted number takes at most ("-1.2345678901234567e-308" and a comma)
 _NUMBER_BYTES = 25
 
@@ -83,6 +86,9 @@ class CsvRecorder:
         self._buffer = np.zeros((0, 0))
         self._pending = 0
         self._last_flush = 0.0
+        self._pq = None                 # (pyarrow, pyarrow.parquet, writer) while open
+        self._pq_parts: list[tuple[np.ndarray, np.ndarray]] = []
+        self._pq_values = 0
 
     def open(self, names: Sequence[str]) -> None:
         self.folder.mkdir(parents=True, exist_ok=True)
@@ -96,6 +102,20 @@ class CsvRecorder:
         self._buffer = np.zeros((CHUNK_ROWS, len(self.names)))
         self._pending = 0
         self._last_flush = time.monotonic()
+        self._pq = None
+        self.parquet_path = None
+        if self._parquet:
+            try:
+                import pyarrow as pa
+                import pyarrow.parquet as pq
+            except ImportError:
+                pass
+            else:
+                schema = pa.schema([(n, pa.float64()) for n in ["time", *self.names]])
+                target = self.path.with_name(PARQUET)
+                # float signals do not repeat: dictionary encoding only costs (40x the time)
+                self._pq = (pa, pq.ParquetWriter(target, schema, use_dictionary=False), schema,
+                            target)
 
     def write(self, t: float, row) -> None:
         """One row (copied: the caller may reuse `row`); on disk within one chunk."""
@@ -129,6 +149,24 @@ class CsvRecorder:
     def _write(self, times: np.ndarray, rows: np.ndarray) -> None:
         self._file.write(format_rows(times, rows, self._format))
         self._file.flush()
+        if self._pq is not None:
+            self._pq_parts.append((np.array(times, dtype=float), np.array(rows, dtype=float)))
+            self._pq_values += rows.size + len(times)
+            if self._pq_values >= PARQUET_GROUP_VALUES:
+                self._parquet_group()
+
+    def _parquet_group(self) -> None:
+        if not self._pq_parts:
+            return
+        pa, writer, schema, _ = self._pq
+        times = np.concatenate([t for t, _ in self._pq_parts])
+        columns = np.concatenate([r for _, r in self._pq_parts]).T
+        self._pq_parts, self._pq_values = [], 0
+        # from the buffers directly: pa.array() would import pandas to check for its types
+        arrays = [pa.Array.from_buffers(pa.float64(), len(times),
+                                        [None, pa.py_buffer(np.ascontiguousarray(c))])
+                  for c in [times, *columns]]
+        writer.write_table(pa.Table.from_arrays(arrays, schema=schema))
 
     def close(self) -> None:
         if self._file is None:
@@ -138,8 +176,14 @@ class CsvRecorder:
         finally:
             self._file.close()
             self._file = None
-        if self._parquet:
-            self.parquet_path = write_parquet(self.path)
+            if self._pq is not None:
+                try:
+                    self._parquet_group()
+                finally:
+                    writer, target = self._pq[1], self._pq[3]
+                    self._pq = None
+                    writer.close()
+                self.parquet_path = target
 
     @property
     def final_values(self) -> dict[str, float]:
@@ -149,14 +193,3 @@ class CsvRecorder:
             return {}
         return {n: float(v) for n, v in zip(self.names, np.asarray(self.last_row, dtype=float))}
 
-
-def write_parquet(csv: Path) -> Path | None:
-    """`results.parquet` next to the CSV; None when pyarrow is not installed."""
-    try:
-        import pyarrow.csv as pv
-        import pyarrow.parquet as pq
-    except ImportError:
-        return None
-    target = csv.with_name(PARQUET)
-    pq.write_table(pv.read_csv(csv), target)
-    return target

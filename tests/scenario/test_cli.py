@@ -29,7 +29,8 @@ def test_case_a_end_to_end(tmp_path, capsys):
     assert len(df) == round(1.2 / 1e-4) + 1              # every output interval, both ends
     assert df["time"].iloc[-1] == pytest.approx(1.2, abs=1e-12)
     assert {"vsc1.u_q", "vsc1.f_pll", "vsc1.i_d", "grid.u_re", "network.i0_re"} <= set(df.columns)
-    pd.testing.assert_frame_equal(pd.read_parquet(out / "results.parquet"), df)
+    # the same rows; Parquet keeps every column float64 (read_csv makes integral ones int64)
+    pd.testing.assert_frame_equal(pd.read_parquet(out / "results.parquet"), df, check_dtype=False)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "ok" and summary["rows"] == len(df)
     assert summary["options"]["step"] == 50e-6

@@ -40,7 +40,10 @@ def test_rows_are_on_disk_within_one_chunk(tmp_path, monkeypatch):
     rec.close()
     df = pd.read_csv(tmp_path / "results.csv")
     np.testing.assert_array_equal(df["b.y"][:3], [0.0, 0.1, 0.2])   # %.17g round-trips doubles
-    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "results.parquet"), df)
+    # the Parquet columns are float64 throughout (read_csv makes integral columns int64)
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "results.parquet"), df,
+                                  check_dtype=False)
+    assert set(pd.read_parquet(tmp_path / "results.parquet").dtypes) == {np.dtype(float)}
 
 
 def test_native_and_python_formatting_are_the_same_bytes(monkeypatch):

@@ -68,6 +68,7 @@ class State(Structure):
                 ("nrows", c_int), ("wall_limit", c_double),
                 ("points", c_int64), ("max_points", c_int64),
                 ("pause_at", c_double),
+                ("profile", c_int), ("pad2", c_int), ("fmu_seconds", c_double),
                 ("err_status", c_int), ("err_id", c_int), ("err_phase", c_int),
                 ("err_segment", c_int), ("err_slot", c_int), ("err_derivative", c_int),
                 ("err_residual", c_double), ("t_from", c_double), ("t_to", c_double)]

@@ -97,11 +97,20 @@ typedef struct {
     double wall_limit;          /* s of wall time per span (<= 0: none) */
     int64_t points, max_points; /* points stepped in this call; the limit */
     double pause_at;            /* return once the time reaches this (progress reports) */
+    int profile, pad2;          /* profile: add the wall time inside FMU calls to fmu_seconds */
+    double fmu_seconds;
     /* the failure, when a call returns < 0 */
     int err_status, err_id, err_phase, err_segment;   /* phase 0: the step, 1: after it */
     int err_slot, err_derivative;
     double err_residual, t_from, t_to;
 } gs_state;
+
+static double wall_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
 
 static int run_actions(const gs_action *acts, int first, int count, gs_state *s)
 {
@@ -123,6 +132,7 @@ static int run_actions(const gs_action *acts, int first, int count, gs_state *s)
                 }
             }
         }
+        double t0 = s->profile ? wall_now() : 0.0;
         switch (x->kind) {
         case GET_REAL:
             status = ((get_real_t)x->fn)(x->handle, x->vrs, x->n, x->ptr);
@@ -142,6 +152,7 @@ static int run_actions(const gs_action *acts, int first, int count, gs_state *s)
                 for (size_t i = 0; i < x->n; i++) x->dst[i] = (double)x->ibuf[i];
             break;
         }
+        if (s->profile) s->fmu_seconds += wall_now() - t0;
         if (status > 1) {
             s->err_status = status;
             s->err_id = x->id;
@@ -262,13 +273,6 @@ EXPORT int gs_finish_point(const gs_program *p, gs_state *s)
     return GS_OK;
 }
 
-static double wall_now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 /* Communication points until s->until, an event point, a full row buffer, s->max_points
  * points (counted in s->points), the time s->pause_at or s->wall_limit seconds. */
 EXPORT int gs_span(const gs_program *p, gs_state *s)
@@ -288,6 +292,7 @@ EXPORT int gs_span(const gs_program *p, gs_state *s)
             if (s->extrapolate && (r = run_actions(p->actions, p->jdsets0, p->njdsets, s)))
                 return r;
         }
+        double t0 = s->profile ? wall_now() : 0.0;
         for (int i = 0; i < p->nsteppers; i++) {
             int status = ((do_step_t)p->steppers[i].fn)(p->steppers[i].handle, t, h, 1);
             if (status > 1) {
@@ -296,6 +301,7 @@ EXPORT int gs_span(const gs_program *p, gs_state *s)
                 return GS_FMU_ERROR;
             }
         }
+        if (s->profile) s->fmu_seconds += wall_now() - t0;
         s->time = tn;
         s->points += 1;
         if (s->events_on && s->has_event && s->te <= tn + s->eps) return GS_EVENT;
