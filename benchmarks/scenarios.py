@@ -9,7 +9,9 @@ Every case runs 1.2 s simulated at 50 us with rows every 1e-4 s, as the committe
 
 Figures per case and executor, best of `--repeat` (wall time, as `cosim run` reports it):
   run_s       what `cosim run` calls run_s: open the FMUs, initialize (steady state), step,
-              write results.csv in chunks and results.parquet at the end
+              write results.csv and results.parquet in chunks (wall time)
+  cpu_s       the same run's CPU time (this process): what a shared, loaded machine does
+              not inflate
   loop_s      the stepping and writing alone (after `initialize()`)
   per sim s   run_s per simulated second
   us/FMU-step loop_s / (points * FMUs): master, FMUs and writing together
@@ -59,9 +61,9 @@ def plant_toml(n: int, stop: float) -> str:
     return "\n".join(lines)
 
 
-def run_once(system, folder: Path, profile: bool = False) -> tuple[float, float, int, Path, float]:
-    """(run_s, loop_s, points, csv, seconds inside FMU calls (profile only)) of one run."""
-    t0 = time.perf_counter()
+def run_once(system, folder: Path, profile: bool = False) -> tuple:
+    """(run_s, loop_s, points, csv, seconds inside FMU calls (profile only), cpu_s) of one run."""
+    c0, t0 = time.process_time(), time.perf_counter()
     master = Master(system)
     master.initialize()
     native = master._native            # the executor's timers: a benchmark-only switch
@@ -70,10 +72,10 @@ def run_once(system, folder: Path, profile: bool = False) -> tuple[float, float,
     t1 = time.perf_counter()
     recorder = CsvRecorder(folder)
     master.run(recorder)
-    t2 = time.perf_counter()
+    t2, c2 = time.perf_counter(), time.process_time()
     o = system.options
     fmu_s = native.state.fmu_seconds if profile and native is not None else float("nan")
-    return t2 - t0, t2 - t1, round((o.stop - o.start) / o.step), recorder.path, fmu_s
+    return t2 - t0, t2 - t1, round((o.stop - o.start) / o.step), recorder.path, fmu_s, c2 - c0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -105,28 +107,30 @@ def main(argv: list[str] | None = None) -> int:
                 sysx = replace(system, options=replace(system.options, engine=engine))
                 best = None
                 for r in range(args.repeat):
-                    run_s, loop_s, points, csv, _ = run_once(sysx, tmp / f"{name}_{engine}_{r}")
+                    run_s, loop_s, points, csv, _, cpu_s = run_once(
+                        sysx, tmp / f"{name}_{engine}_{r}")
                     if best is None or run_s < best[0]:
-                        best = (run_s, loop_s, points)
+                        best = (run_s, loop_s, points, cpu_s)
                 frames[engine] = pd.read_csv(csv)
                 result[engine] = best
-            _, loop_s, _, _, fmu_s = run_once(system, tmp / f"{name}_profiled", profile=True)
+            _, loop_s, _, _, fmu_s, _ = run_once(system, tmp / f"{name}_profiled", profile=True)
             result["fmu share"] = fmu_s / loop_s
             same = frames["native"].equals(frames["python"])
             rows.append((name, n_fmus, sim_s, result, same))
 
     print(f"\nScenarios, wall time, best of {args.repeat} (run_s as `cosim run` reports it; "
           "us/FMU-step = loop_s / (points * FMUs))")
-    head = (f"{'case':6} {'FMUs':>4} {'engine':7} {'run_s':>8} {'per sim s':>10} {'loop_s':>8} "
+    head = (f"{'case':6} {'FMUs':>4} {'engine':7} {'run_s':>8} {'cpu_s':>8} {'per sim s':>10} "
+            f"{'loop_s':>8} "
             f"{'us/FMU-step':>12} {'speed-up':>9} {'same rows':>9} {'FMU share':>9}")
     print(head)
     print("-" * len(head))
     for name, n_fmus, sim_s, result, same in rows:
         for engine in ("native", "python"):
-            run_s, loop_s, points = result[engine]
+            run_s, loop_s, points, cpu_s = result[engine]
             per = 1e6 * loop_s / max(1, points * n_fmus)
             speed = result["python"][0] / result["native"][0] if engine == "native" else 1.0
-            print(f"{name:6} {n_fmus:>4} {engine:7} {run_s:8.3f} {run_s / sim_s:10.3f} "
+            print(f"{name:6} {n_fmus:>4} {engine:7} {run_s:8.3f} {cpu_s:8.3f} {run_s / sim_s:10.3f} "
                   f"{loop_s:8.3f} {per:12.3f} {speed:8.1f}x {str(same):>9} "
                   + (f"{result['fmu share']:9.0%}" if engine == "native" else ""))
     return 0 if all(same for *_, same in rows) else 1
