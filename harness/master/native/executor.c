@@ -278,7 +278,6 @@ EXPORT int gs_finish_point(const gs_program *p, gs_state *s)
 EXPORT int gs_span(const gs_program *p, gs_state *s)
 {
     double started = s->wall_limit > 0 ? wall_now() : 0.0;
-    int64_t points = 0;
     int r;
     for (;;) {
         if (s->time >= s->until) return GS_DONE;
@@ -307,9 +306,8 @@ EXPORT int gs_span(const gs_program *p, gs_state *s)
         if (s->events_on && s->has_event && s->te <= tn + s->eps) return GS_EVENT;
         if ((r = gs_finish_point(p, s))) return r;
         if (s->nrows >= p->row_cap) return GS_FULL;
-        points += 1;
         if (s->points >= s->max_points || s->time >= s->pause_at) return GS_LIMIT;
-        if (s->wall_limit > 0 && (points & 63) == 0 && wall_now() - started > s->wall_limit)
+        if (s->wall_limit > 0 && wall_now() - started > s->wall_limit)   /* ~20 ns a point */
             return GS_LIMIT;
     }
 }
