@@ -215,3 +215,28 @@ def test_the_engine_key_of_a_scenario(tmp_path):
     msg = str(err.value)
     assert f"bad.toml:{line}:" in msg and "simulation.engine" in msg
     assert "'native'" in msg and "'python'" in msg
+
+
+def test_cosim_run_without_a_compiler(monkeypatch, tmp_path, capsys):
+    """The README's command on a machine without a C compiler: the Python loop and the Python
+    CSV formatter run, the note is in summary.json, and the rows are those of the native run."""
+    import json
+
+    from harness.cli import main
+    from harness.results import writer
+    case = ROOT / "scenarios" / "case_a_ffc.toml"
+    stop = ["--set", "simulation.stop=0.3"]
+    assert main(["run", str(case), "--out", str(tmp_path / "native"), "--quiet", *stop]) == 0
+    monkeypatch.setattr(binding, "_lib", None)
+    monkeypatch.setattr(writer, "_formatter", None)
+    monkeypatch.setenv("GRIDSYNC_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    assert main(["run", str(case), "--out", str(tmp_path / "python"), "--quiet", *stop]) == 0
+    assert writer._formatter is False                    # the Python formatter wrote the CSV
+    notes = json.loads((tmp_path / "python" / "summary.json").read_text())["notes"]
+    assert any("native executor is not available" in n for n in notes)
+    assert not any(n.startswith("engine:") for n in json.loads(
+        (tmp_path / "native" / "summary.json").read_text())["notes"])
+    # the same bytes: same rows from both executors, same "%.17g" text from both formatters
+    assert ((tmp_path / "python" / "results.csv").read_bytes()
+            == (tmp_path / "native" / "results.csv").read_bytes())
