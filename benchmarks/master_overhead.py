@@ -1,7 +1,8 @@
 """Master overhead per FMU-step: GridSync's master against libcosim and Ecos on the same FMUs.
 
     python benchmarks/master_overhead.py [--steps 2000] [--repeat 3] [--n 2 50 200 1000]
-                                         [--no-peers] [--python] [--clock cpu|wall]
+                                         [--no-peers] [--peer-n-max N] [--python]
+                                         [--clock cpu|wall]
 
 For the peers' best case run it pinned to one core: `taskset -c 0 python benchmarks/...`
 (libcosim steps FMUs on worker threads; on one core they cost no migrations or wake-ups, and the
@@ -203,6 +204,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--n", type=int, nargs="+", default=[2, 50, 200, 1000])
     parser.add_argument("--vsc", type=Path, default=ROOT / "fmus" / "VSC.fmu")
     parser.add_argument("--no-peers", action="store_true")
+    parser.add_argument("--peer-n-max", type=int, default=None,
+                        help="time the peers only up to this N (they are slow to set up)")
     parser.add_argument("--python", action="store_true",
                         help="also time GridSync's Python reference loop")
     parser.add_argument("--clock", choices=("cpu", "wall"), default="cpu")
@@ -235,7 +238,20 @@ def main(argv: list[str] | None = None) -> int:
         else:
             print(f"{args.vsc} not found: VSC chains skipped", file=sys.stderr)
 
-        rows = []
+        tools = [f"gridsync {c}{'' if e == 'native' else ' py'}"
+                 for e in (("native", "python") if args.python else ("native",))
+                 for c in ("gauss-seidel", "jacobi")] + list(peers)
+        cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+        print(f"\nMaster overhead, us per FMU-step ({args.clock} time, {args.steps} steps, best "
+              f"of {args.repeat}; overhead = total - FMU's own time; ratio = overhead / Ecos's)")
+        print(f"how they ran: one process, CPUs {cpus or 'unknown'}; GridSync native executor "
+              "(gridsync ... py: the Python loop); peers "
+              + (", ".join(f"{p} {importlib.metadata.version(PEER_PACKAGE[p])}" for p in peers)
+                 or "none") + ", Jacobi, their default settings, same FMUs and steps"
+              + (f", only for N <= {args.peer_n_max}" if args.peer_n_max else ""))
+        head = f"{'chain':6} {'N':>4} {'FMU own':>8} " + " ".join(f"{t:>24}" for t in tools)
+        print(head)
+        print("-" * len(head), flush=True)
         for kind, fmu in fmus.items():
             for n in args.n:
                 per = 1e6 / (args.steps * n)          # seconds -> us per FMU-step
@@ -251,29 +267,19 @@ def main(argv: list[str] | None = None) -> int:
                         totals[f"gridsync {coupling}{tag}"] = timed(
                             lambda: gridsync(fmu, kind, n, args.steps, coupling, engine),
                             args.repeat)
-                for name, peer in peers.items():
-                    totals[name] = timed(lambda: peer(fmu, kind, n, args.steps), args.repeat)
-                rows.append((kind, n, fmu_own, {k: v * per for k, v in totals.items()}))
-
-    tools = list(rows[0][3])
-    cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
-    print(f"\nMaster overhead, us per FMU-step ({args.clock} time, {args.steps} steps, best of "
-          f"{args.repeat}; overhead = total - FMU's own time; ratio = overhead / Ecos's)")
-    print(f"how they ran: one process, CPUs {cpus or 'unknown'}; GridSync native executor "
-          "(gridsync ... py: the Python loop); peers "
-          + (", ".join(f"{p} {importlib.metadata.version(PEER_PACKAGE[p])}" for p in peers)
-             or "none") + ", Jacobi, their default settings, same FMUs and steps")
-    head = f"{'chain':6} {'N':>4} {'FMU own':>8} " + " ".join(f"{t:>24}" for t in tools)
-    print(head)
-    print("-" * len(head))
-    for kind, n, fmu_own, totals in rows:
-        over = {t: max(totals[t] - fmu_own, 0.0) for t in tools}
-        ref = over.get("ecos")
-        cells = []
-        for t in tools:
-            ratio = f" ({over[t] / ref:4.2f}x)" if ref else ""
-            cells.append(f"{over[t]:8.3f}{ratio:>9}".rjust(24))
-        print(f"{kind:6} {n:>4} {fmu_own:8.3f} " + " ".join(cells))
+                if args.peer_n_max is None or n <= args.peer_n_max:
+                    for name, peer in peers.items():
+                        totals[name] = timed(lambda: peer(fmu, kind, n, args.steps), args.repeat)
+                over = {t: max(v * per - fmu_own, 0.0) for t, v in totals.items()}
+                ref = over.get("ecos")
+                cells = []
+                for t in tools:
+                    if t not in over:
+                        cells.append("-".rjust(24))
+                        continue
+                    ratio = f" ({over[t] / ref:4.2f}x)" if ref else ""
+                    cells.append(f"{over[t]:8.3f}{ratio:>9}".rjust(24))
+                print(f"{kind:6} {n:>4} {fmu_own:8.3f} " + " ".join(cells), flush=True)
     return 0
 
 
