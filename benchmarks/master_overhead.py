@@ -10,13 +10,16 @@ CPU clock counts every thread anyway). The output says which CPUs the process ma
 
 Chains of N FMUs (output of FMU k -> input of FMU k+1), stepped with a fixed step; only the
 stepping is timed (set-up and initialization are not), best of `--repeat` runs.
-- "Gain" is tests/master/models/Gain.mo (y = a*u + w), exported here: its FMU functions do
-  almost nothing, so the time per FMU-step is the master's own overhead (an upper bound).
+- "Gain" is tests/master/models/Gain.mo (y = a*u + w), exported here: its model does almost
+  nothing, but its FMI functions still cost the exported runtime's bookkeeping.
 - "VSC" is the reference converter fmus/VSC.fmu (i_re, i_im of one -> u_re, u_im of the next):
-  its doStep does real work. The FMU's own time per FMU-step is estimated as
-  bare(VSC) - bare(Gain), where "bare" is a minimal loop of the same raw FMI calls
-  (set inputs, doStep, get outputs) with no master around it; the overhead of every tool is its
-  total time minus that.
+  its doStep does real work.
+"bare C" is the FMUs' own time: the calls every master must make (set inputs, doStep, get
+outputs, per FMU and step) in a minimal C loop, no master around it. A tool's overhead is its
+total time minus that; the table shows overhead (ratio to Ecos's overhead) and [total].
+(Until the native executor, "FMU own" was bare(VSC) - bare(Gain) with the bare loop in Python,
+which counts the Gain FMU's own calls as overhead: that upper bound is total - FMU own of the
+VSC rows, and the total itself on the Gain rows.)
 Peers (pip install libcosimpy==0.0.6 ecospy==0.7.2 tbb==2023.2.0): ecospy's library needs
 libtbb.so.12 from the tbb wheel, loaded here with RTLD_GLOBAL before ecospy is imported (the
 same effect as LD_PRELOAD). Both peers couple in Jacobi fashion; GridSync is timed in both modes
@@ -96,34 +99,62 @@ def gridsync(fmu: Path, kind: str, n: int, steps: int, coupling: str, engine: st
         master.close()
 
 
-def bare(fmu: Path, kind: str, n: int, steps: int) -> float:
-    """The same FMI calls as a chain needs, in the plainest loop: no ordering, no checks."""
+BARE_C = r"""
+#include <stddef.h>
+typedef int (*set_t)(void *, const unsigned *, size_t, const double *);
+typedef int (*get_t)(void *, const unsigned *, size_t, double *);
+typedef int (*step_t)(void *, double, double, int);
+__attribute__((visibility("default")))
+int bare_chain(int n, void **set, void **step, void **get, void **handles, const unsigned *ins,
+               const unsigned *outs, size_t m, double *bufs, long steps, double h)
+{
+    int bad = 0;
+    for (long s = 0; s < steps; s++) {
+        double tc = (double)s * h;
+        for (int k = 0; k < n; k++) {
+            const double *src = bufs + (size_t)(k ? k - 1 : n - 1) * m;
+            bad |= ((set_t)set[k])(handles[k], ins, m, src) > 1;
+            bad |= ((step_t)step[k])(handles[k], tc, h, 1) > 1;
+            bad |= ((get_t)get[k])(handles[k], outs, m, bufs + (size_t)k * m) > 1;
+        }
+    }
+    return bad;
+}
+"""
+
+
+def bare_c(fmu: Path, kind: str, n: int, steps: int) -> float:
+    """`bare`'s loop in C: the FMUs' own time for the calls a chain needs."""
+    from harness.cbuild import build
+    lib = ctypes.CDLL(str(build("bench_bare_chain", {"bare.c": BARE_C})))
     store = FmuStore()
     archive = store.open(fmu)
     insts = [Instance(archive, f"m{k}") for k in range(n)]
     try:
-        ins = (ctypes.c_uint * len(PORTS[kind]))(*[archive.variables[i].vr for _, i in PORTS[kind]])
-        outs = (ctypes.c_uint * len(PORTS[kind]))(*[archive.variables[o].vr for o, _ in PORTS[kind]])
-        m = ctypes.c_size_t(len(PORTS[kind]))
-        bufs = [(ctypes.c_double * len(PORTS[kind]))() for _ in range(n)]
+        ports = PORTS[kind]
+        ins = (ctypes.c_uint * len(ports))(*[archive.variables[i].vr for _, i in ports])
+        outs = (ctypes.c_uint * len(ports))(*[archive.variables[o].vr for o, _ in ports])
         for inst in insts:
             for name, value in PARAMS[kind].items():
                 inst.set(archive.variables[name], value)
             inst.setup_experiment(0.0)
             inst.enter_initialization_mode()
             inst.exit_initialization_mode()
-        calls = [(i.lib.raw_fmi2SetReal, i.lib.raw_fmi2DoStep, i.lib.raw_fmi2GetReal, i.handle,
-                  bufs[k - 1] if k else bufs[n - 1], bufs[k]) for k, i in enumerate(insts)]
-        h, one = ctypes.c_double(STEP[kind]), ctypes.c_int(1)
-        tc = ctypes.c_double(0.0)
+
+        def fns(name):
+            return (ctypes.c_void_p * n)(*[ctypes.cast(getattr(i.lib, name), ctypes.c_void_p).value
+                                           for i in insts])
+        handles = (ctypes.c_void_p * n)(*[i.handle.value for i in insts])
+        bufs = (ctypes.c_double * (n * len(ports)))()
+        args = (ctypes.c_int(n), fns("fmi2SetReal"), fns("fmi2DoStep"), fns("fmi2GetReal"),
+                handles, ins, outs, ctypes.c_size_t(len(ports)), bufs, ctypes.c_long(steps),
+                ctypes.c_double(STEP[kind]))
         t0 = clock()
-        for s in range(steps):
-            tc.value = s * STEP[kind]
-            for set_real, do_step, get_real, handle, src, dst in calls:
-                set_real(handle, ins, m, src)
-                do_step(handle, tc, h, one)
-                get_real(handle, outs, m, dst)
-        return clock() - t0
+        bad = lib.bare_chain(*args)
+        elapsed = clock() - t0
+        if bad:
+            raise RuntimeError(f"bare C loop: an FMI call failed ({kind}, N = {n})")
+        return elapsed
     finally:
         for inst in insts:
             inst.close()
@@ -243,23 +274,20 @@ def main(argv: list[str] | None = None) -> int:
                  for c in ("gauss-seidel", "jacobi")] + list(peers)
         cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
         print(f"\nMaster overhead, us per FMU-step ({args.clock} time, {args.steps} steps, best "
-              f"of {args.repeat}; overhead = total - FMU's own time; ratio = overhead / Ecos's)")
+              f"of {args.repeat}; overhead = total - bare C (the FMUs' own time); "
+              "cells: overhead (ratio to Ecos's overhead) [total])")
         print(f"how they ran: one process, CPUs {cpus or 'unknown'}; GridSync native executor "
               "(gridsync ... py: the Python loop); peers "
               + (", ".join(f"{p} {importlib.metadata.version(PEER_PACKAGE[p])}" for p in peers)
                  or "none") + ", Jacobi, their default settings, same FMUs and steps"
               + (f", only for N <= {args.peer_n_max}" if args.peer_n_max else ""))
-        head = f"{'chain':6} {'N':>4} {'FMU own':>8} " + " ".join(f"{t:>24}" for t in tools)
+        head = f"{'chain':6} {'N':>4} {'bare C':>8} " + " ".join(f"{t:>30}" for t in tools)
         print(head)
         print("-" * len(head), flush=True)
         for kind, fmu in fmus.items():
             for n in args.n:
                 per = 1e6 / (args.steps * n)          # seconds -> us per FMU-step
-                fmu_own = 0.0
-                if kind != "Gain":
-                    fmu_own = max(0.0, timed(lambda: bare(fmu, kind, n, args.steps), args.repeat)
-                                  - timed(lambda: bare(fmus["Gain"], "Gain", n, args.steps),
-                                          args.repeat)) * per
+                fmu_own = timed(lambda: bare_c(fmu, kind, n, args.steps), args.repeat) * per
                 totals = {}
                 for engine in ("native", "python") if args.python else ("native",):
                     tag = "" if engine == "native" else " py"
@@ -270,15 +298,16 @@ def main(argv: list[str] | None = None) -> int:
                 if args.peer_n_max is None or n <= args.peer_n_max:
                     for name, peer in peers.items():
                         totals[name] = timed(lambda: peer(fmu, kind, n, args.steps), args.repeat)
-                over = {t: max(v * per - fmu_own, 0.0) for t, v in totals.items()}
+                total = {t: v * per for t, v in totals.items()}
+                over = {t: max(v - fmu_own, 0.0) for t, v in total.items()}
                 ref = over.get("ecos")
                 cells = []
                 for t in tools:
                     if t not in over:
-                        cells.append("-".rjust(24))
+                        cells.append("-".rjust(30))
                         continue
                     ratio = f" ({over[t] / ref:4.2f}x)" if ref else ""
-                    cells.append(f"{over[t]:8.3f}{ratio:>9}".rjust(24))
+                    cells.append(f"{over[t]:7.3f}{ratio:>9} [{total[t]:6.3f}]".rjust(30))
                 print(f"{kind:6} {n:>4} {fmu_own:8.3f} " + " ".join(cells), flush=True)
     return 0
 
