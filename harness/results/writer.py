@@ -9,7 +9,7 @@ reports (an FMU's fmi2Error, a loop that does not converge, Ctrl-C) closes the r
 loses nothing. Numbers are written as "%.17g" (every double round-trips), by a small C
 formatter when a C compiler is available (the same bytes, several times faster), else by Python.
 When pyarrow is importable the same chunks also go to results.parquet (every column float64,
-row groups of up to `PARQUET_GROUP_VALUES` values); its footer is written at close, so the
+row groups of about `PARQUET_GROUP_VALUES` values); its footer is written at close, so the
 Parquet file is readable once the run has ended, failed or not; the CSV is the copy a crash leaves.
 """
 from __future__ import annotations

@@ -4,7 +4,9 @@ It runs the same `Schedule` as the Python loop, bound to the same FMU calls and 
 (`harness.master.actions`, `derivatives`, `recording`): the value pass, the derivative pass,
 loop iteration (same convergence test), `fmi2DoStep` of every FMU and the recorded rows, with
 the FMUs' function pointers called directly from C. The Python loop stays the readable
-reference; both give bit-identical results (tests/native/).
+reference; both give bit-identical results (tests/native/). A non-finite value read from an
+FMU output stops the native run at once, naming the variable and the time (`nonfinite_error`:
+C reports the slot, Python writes the message).
 
 Python keeps events, initialization, progress, errors and writing: a span returns at an event
 point (stepped, not yet resolved), when the row buffer is full (`ROWS` rows), or after
