@@ -78,6 +78,9 @@ class Options:
     isolation: Literal["auto", "process", "none"] = "auto"
     step_timeout: float | None = None          # s wall per FMI call of an isolated FMU (killed)
     run_timeout: float | None = None           # s wall for the whole run, checked between steps
+    #: who runs the hot loop: "native" (C, `harness.master.native`; the Python loop when no C
+    #: compiler is found, with a note) or "python" (the reference executor); same results
+    engine: Literal["native", "python"] = "native"
 
 
 @dataclass(frozen=True)

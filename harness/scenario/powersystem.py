@@ -261,7 +261,8 @@ def options(sc: Scenario) -> Options:
                    loop_max_iterations=s.loop_max_iterations, initialization=s.initialization,
                    settle_time=s.settle_time, output_interval=s.output.interval,
                    outputs=tuple(s.output.variables), input_extrapolation=s.input_extrapolation,
-                   isolation=s.isolation, step_timeout=s.step_timeout, run_timeout=s.run_timeout)
+                   isolation=s.isolation, step_timeout=s.step_timeout, run_timeout=s.run_timeout,
+                   engine=s.engine)
 
 
 def resolve(folder: Path, fmu: str | None, default: Path) -> Path:

@@ -110,19 +110,19 @@ def test_run_timeout_kills_a_hung_isolated_fmu(tmp_path, acme, capsys):
 
 
 def test_run_timeout_stops_an_in_process_run_between_steps(tmp_path, acme, capsys):
-    # 2e6 steps of 1 us: far longer than the 1 s allowed on any machine
+    # 2e7 steps of 1 us: far longer than the 1 s allowed on any machine, native loop included
     path = scenario(tmp_path, acme, simulation="run_timeout = 1.0")
     path.write_text(path.read_text().replace("step = 1e-3", "step = 1e-6").replace(
-        "stop = 1.0", "stop = 2.0"))
+        "stop = 1.0", "stop = 20.0"))
     status, err = run(capsys, path, tmp_path / "out", "--isolation", "none")
     assert status == 4
-    m = re.search(r"run_timeout of 1 s exceeded at t = ([0-9.e-]+) s \(simulated [0-9.e-]+ of 2 s\); "
+    m = re.search(r"run_timeout of 1 s exceeded at t = ([0-9.e-]+) s \(simulated [0-9.e-]+ of 20 s\); "
                   r"the run was stopped", err)
     assert m, err
     s = summary(tmp_path / "out")
     assert s["status"] == "failed" and "run_timeout" in s["error"]
     rows = pd.read_csv(tmp_path / "out" / "results.csv")
-    assert 0 < rows["time"].iloc[-1] <= float(m.group(1)) < 2.0
+    assert 0 < rows["time"].iloc[-1] <= float(m.group(1)) < 20.0
     assert len(rows) == s["rows"]
 
 
