@@ -205,6 +205,11 @@ def run_section(folder: Path, report_dir: Path, level: int = 2, title: str | Non
         lines += [f"{h}# Verdicts", ""] + vt + [""]
     elif note:
         lines += [f"Verdicts: {note}.", ""]
+    if summary.get("compliance"):
+        from harness.analysis.compliance import table as compliance_table
+        lines += [f"{h}# Compliance", "", "Margin: distance to the nearer threshold, positive "
+                  "inside. Definitions of the quantities: `harness/analysis/compliance.py`.", ""]
+        lines += compliance_table(summary["compliance"], markdown=True) + [""]
     figs = _figures(folder, summary, report_dir)
     if figs:
         lines += [f"{h}# Figures", ""] + [f + "\n" for f in figs]

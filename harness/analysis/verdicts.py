@@ -166,6 +166,19 @@ def relative_angle(t: np.ndarray, delta: np.ndarray | None, f_dev: np.ndarray,
     return 2 * math.pi * np.cumsum(inc)
 
 
+def time_to_first_slip(t: np.ndarray, rel_angle: np.ndarray, t0: float) -> float | None:
+    """s from `t0` (fault inception) until the PLL angle relative to the grid has first spanned a
+    full cycle (max - min over [t0, t] >= 2*pi, the slip count of `classify` turning 1);
+    None when it never does."""
+    m = t >= t0
+    if not np.any(m):
+        return None
+    a = rel_angle[m]
+    span = np.maximum.accumulate(a) - np.minimum.accumulate(a)
+    hit = np.nonzero(span >= 2 * math.pi)[0]
+    return None if len(hit) == 0 else float(t[m][hit[0]] - t0)
+
+
 def assess(results: pd.DataFrame, system: PowerSystem, converters: list[str],
            strict: bool = False) -> dict:
     """Verdicts per converter and window, plus the FFC estimate against the theory.
@@ -208,6 +221,8 @@ def assess(results: pd.DataFrame, system: PowerSystem, converters: list[str],
         for wname, (t0, t1) in windows(system, t).items():
             m = (t >= t0) & (t < t1)
             entry[wname] = classify(t[m], rel[m], f_dev[m], u_pll[m], u_q[m])
+        if system.grid.fault is not None:
+            entry["time_to_first_slip_s"] = time_to_first_slip(t, rel, system.grid.fault.start)
         if a_theory is not None:
             entry["a_theory"] = _json(a_theory[k])
             entry["equilibrium_exists"] = bool(abs(a_theory[k]) < system.grid.fault.residual)

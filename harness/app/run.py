@@ -74,11 +74,13 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
     """Compile, check, run, write results, figures and the summary of one case."""
     import pandas as pd
 
+    from harness.analysis import compliance
     from harness.analysis.verdicts import assess, describe
     from harness.master.engine import Master
     from harness.results.figures import figures
     from harness.results.summary import write_summary
     from harness.results.writer import CsvRecorder
+    from harness.scenario.compliance import checks as compliance_checks
     from harness.scenario.powersystem import compile_scenario
     from harness.scenario.verify import check_system
 
@@ -87,6 +89,7 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
     compiled = check_system(loaded, compile_scenario(loaded))
     for note in compiled.notes:
         say(note)
+    checks = compliance_checks(loaded)
     timings["compile_s"] = time.perf_counter() - t0
     sc = loaded.model
     title = sc.scenario.name or loaded.path.stem
@@ -129,6 +132,10 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
     files = figures(df, compiled.converters, out / "figures", title, fault)
     verdict = ({} if compiled.power is None else
                assess(df, compiled.power, list(compiled.converters)))
+    judged = {}
+    if checks and compiled.power is not None:
+        judged = compliance.evaluate(df, compiled.power, list(compiled.converters), checks,
+                                     {c.name: c.rating for c in sc.converters})
     timings["post_s"] = time.perf_counter() - t2
     timings["total_s"] = time.perf_counter() - t0
     summary = dict(status="ok", **base, timings=timings, rows=recorder.rows,
@@ -136,10 +143,16 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
                    final_values=recorder.final_values, verdicts=verdict,
                    files=[p.relative_to(out) for p in [recorder.path, recorder.parquet_path, *files]
                           if p is not None], notes=[*compiled.notes, *master.notes])
+    if judged:
+        summary["compliance"] = judged
     write_summary(out, **summary)
     say(f"{label or title}: {recorder.rows} rows, {timings['run_s']:.2f} s; results in {out}")
     for line in describe(verdict):
         say(f"  {line}")
+    if judged:
+        say("  compliance:")
+        for line in compliance.table(judged):
+            say(f"    {line}")
     return {"df": df, "compiled": compiled, "summary": summary, "fault": fault}
 
 

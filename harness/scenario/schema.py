@@ -241,6 +241,38 @@ class Sweep(_Table):
         return self
 
 
+#: the quantities of `harness.analysis.compliance` (kept here so the schema needs no analysis import)
+COMPLIANCE_QUANTITIES = ("iq_rise_time_s", "iq_settling_time_s", "k_factor", "p_recovery_time_s",
+                         "time_to_first_slip_s")
+
+
+class ComplianceCheck(_Table):
+    """One grid-code check: a quantity per converter against `min` and/or `max`."""
+    quantity: Literal["iq_rise_time_s", "iq_settling_time_s", "k_factor", "p_recovery_time_s",
+                      "time_to_first_slip_s"]
+    name: str | None = None
+    min: float | None = None
+    max: float | None = None
+    window: Annotated[list[float], Field(min_length=2, max_length=2)] | None = None   # [t0, t1] s
+
+    @model_validator(mode="after")
+    def _thresholds(self) -> "ComplianceCheck":
+        if self.min is None and self.max is None:
+            raise ValueError("a compliance check needs min and/or max")
+        if self.min is not None and self.max is not None and self.min > self.max:
+            raise ValueError(f"min ({self.min}) is above max ({self.max})")
+        if self.window is not None and self.window[1] <= self.window[0]:
+            raise ValueError(f"window end ({self.window[1]} s) must be after its start "
+                             f"({self.window[0]} s)")
+        return self
+
+
+class ComplianceProfile(_Table):
+    """A compliance profile file: `[profile]` (name, note) and `[[compliance]]` checks."""
+    profile: Meta = Meta()
+    compliance: list[ComplianceCheck] = Field(min_length=1)
+
+
 class Scenario(_Table):
     scenario: Meta = Meta()
     system: SystemBase | None = None
@@ -254,6 +286,19 @@ class Scenario(_Table):
     events: list[EventSpec] = []
     simulation: Simulation
     sweep: Sweep | None = None
+    #: `[[compliance]]` checks; `compliance = "FILE.toml"` (a profile file, relative to the
+    #: scenario) is moved to `compliance_file` before validation, so that a bad entry gets one
+    #: message instead of one per member of a union
+    compliance: list[ComplianceCheck] | None = None
+    compliance_file: str | None = Field(default=None, exclude=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _compliance_file(cls, data):
+        if isinstance(data, dict) and isinstance(data.get("compliance"), str):
+            data = dict(data)
+            data["compliance_file"] = data.pop("compliance")
+        return data
 
     @model_validator(mode="after")
     def _sections(self) -> "Scenario":
