@@ -2,7 +2,8 @@
 
 Writes `results.csv` (streamed while running) and `results.parquet`, `summary.json` and figures
 into `--out` (default `results/<scenario-stem>/`). A `[sweep]` runs one case per value into
-sub-folders and draws an overlay of all runs.
+sub-folders and draws an overlay of all runs; a `[campaign]` runs its cases on Dask
+(`harness.campaign`, `--workers`, `--scheduler`, `--resume`).
 """
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import re
 import sys
 import time
 from pathlib import Path
+from typing import Callable
 
 from harness.errors import UserError
 from harness.scenario.load import LoadedScenario, ScenarioError, apply_overrides, load, validate
@@ -27,12 +29,29 @@ def add_arguments(parser) -> None:
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a scenario key before validation, value as TOML "
                              "(e.g. --set simulation.stop=0.5 --set converters.vsc1.kp=200)")
+    campaign = parser.add_argument_group("campaigns (a scenario with [campaign])")
+    campaign.add_argument("--workers", type=int, default=None, metavar="N",
+                          help="worker processes of the local Dask cluster (default: [campaign] "
+                               "workers, else the machine's cores)")
+    campaign.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                          help="run on an existing Dask scheduler (e.g. tcp://host:8786)")
+    campaign.add_argument("--resume", action="store_true",
+                          help="skip the cases already complete in the output folder")
 
 
 def run(args) -> int:
     loaded = load(args.scenario, args.overrides)
     out = args.out if args.out is not None else Path("results") / args.scenario.stem
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr))
+    if loaded.model.campaign is None and (args.workers or args.scheduler or args.resume):
+        raise UserError(f"{args.scenario}: --workers, --scheduler and --resume are for scenarios "
+                        "with a [campaign] table")
+    if args.workers is not None and args.workers < 1:
+        raise UserError(f"--workers {args.workers}: expected at least 1")
+    if loaded.model.campaign is not None:
+        from harness.campaign.command import run_campaign
+        return run_campaign(loaded, out, workers=args.workers, scheduler=args.scheduler,
+                            resume=args.resume, quiet=args.quiet, say=say)
     if loaded.model.sweep is not None:
         run_sweep(loaded, out, quiet=args.quiet, say=say)
     else:
@@ -70,13 +89,18 @@ def _progress(options, label: str, quiet: bool):
 
 
 def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=print,
-             label: str | None = None) -> dict:
-    """Compile, check, run, write results, figures and the summary of one case."""
+             label: str | None = None, figures: bool = True, parquet: bool = True,
+             watch: Callable[[float], None] | None = None) -> dict:
+    """Compile, check, run, write results, figures and the summary of one case.
+
+    A campaign runs its cases through here too: `figures` and `parquet` off for the cases that
+    keep no figures; `watch(t)` is called with the simulation time about 200 times over the run
+    and may raise a `UserError` to stop it (a case timeout)."""
     import pandas as pd
 
     from harness.analysis.verdicts import assess, describe
     from harness.master.engine import Master
-    from harness.results.figures import figures
+    from harness.results.figures import figures as draw_figures
     from harness.results.summary import write_summary
     from harness.results.writer import CsvRecorder
     from harness.scenario.powersystem import compile_scenario
@@ -91,8 +115,10 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
     sc = loaded.model
     title = sc.scenario.name or loaded.path.stem
     out.mkdir(parents=True, exist_ok=True)
-    recorder = CsvRecorder(out)
+    recorder = CsvRecorder(out, parquet=parquet)
     progress = _progress(compiled.system.options, label or title, quiet)
+    if watch is not None:
+        progress = _chain(progress, watch)
     base = dict(scenario=loaded.path, name=title, description=sc.scenario.description,
                 options=compiled.system.options, instances={
                     c.name: {"fmu": c.fmu, "parameters": c.parameters}
@@ -126,7 +152,7 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
     fault = None
     if compiled.power is not None and compiled.power.grid.fault is not None:
         fault = (compiled.power.grid.fault.start, compiled.power.grid.fault.clear)
-    files = figures(df, compiled.converters, out / "figures", title, fault)
+    files = draw_figures(df, compiled.converters, out / "figures", title, fault) if figures else []
     verdict = ({} if compiled.power is None else
                assess(df, compiled.power, list(compiled.converters)))
     timings["post_s"] = time.perf_counter() - t2
@@ -141,6 +167,22 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
     for line in describe(verdict):
         say(f"  {line}")
     return {"df": df, "compiled": compiled, "summary": summary, "fault": fault}
+
+
+class _chain:
+    """Progress callback that also calls `watch`; `close()` closes the bar if there is one."""
+
+    def __init__(self, bar, watch):
+        self.bar, self.watch = bar, watch
+
+    def __call__(self, t: float) -> None:
+        if self.bar is not None:
+            self.bar(t)
+        self.watch(t)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 # ---------------------------------------------------------------------------------------------

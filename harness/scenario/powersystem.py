@@ -63,6 +63,18 @@ def impedance_pu(z: Impedance, s_base_mva: float, kv: float | None, where: str) 
     return z.length_km * complex(z.r_ohm_per_km, z.x_ohm_per_km) / z_base
 
 
+def grid_impedance_pu(sc: Scenario) -> complex:
+    """Zg on the system base from `[grid]` r_pu/x_pu (on s_mva, default the system base), or
+    from the short-circuit ratio and X/R on s_mva (default the total converter rating):
+    |Zg| = 1/SCR (the fault level at 1 p.u. voltage is SCR times the base), R = |Zg|/sqrt(1 + (X/R)^2)."""
+    g, s_base = sc.grid, sc.system.s_base_mva
+    if g.scr is None:
+        return complex(g.r_pu, g.x_pu) * s_base / (g.s_mva or s_base)
+    own = g.s_mva or sum(c.rating for c in sc.converters)
+    r = 1.0 / (g.scr * math.sqrt(1.0 + g.x_r ** 2))
+    return complex(r, r * g.x_r) * s_base / own
+
+
 def sync_method_number(value) -> int:
     return SYNC_METHODS[value] if isinstance(value, str) else int(value)
 
@@ -205,7 +217,7 @@ def power_system(sc: Scenario) -> tuple[PowerSystem, list[int]]:
                                 f"{conv.name} instance; choose another")
     nodes = _tree(sc, _buses(sc))
     g = sc.grid
-    zg = complex(g.r_pu, g.x_pu) * s_base / (g.s_mva or s_base)
+    zg = grid_impedance_pu(sc)
     fault = None
     if g.fault is not None:
         f = g.fault

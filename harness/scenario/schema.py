@@ -55,12 +55,30 @@ class Grid(_Table):
     fmu: str | None = None                       # default: the reference fmus/Grid.fmu
     node: str = "GCP"                            # name of the grid-connection point
     voltage: Positive = 1.0                      # p.u., pre-fault magnitude of E
-    r_pu: float
-    x_pu: float
+    r_pu: float | None = None
+    x_pu: float | None = None
+    #: alternative to r_pu/x_pu: short-circuit ratio and X/R at the grid-connection point, on
+    #: s_mva (default: the total converter rating)
+    scr: Positive | None = None
+    x_r: NonNegative | None = None
     s_mva: Positive | None = None                # base of r_pu/x_pu (default: system base)
     freq_offset_hz: float = 0.0
     fault: Fault | None = None
     parameters: dict[str, ParameterValue] = {}
+
+    @model_validator(mode="after")
+    def _strength(self) -> "Grid":
+        pu = (self.r_pu is not None, self.x_pu is not None)
+        sc = (self.scr is not None, self.x_r is not None)
+        if any(pu) and any(sc):
+            raise ValueError("give the grid impedance as r_pu and x_pu, or as scr and x_r, not both")
+        if not any(pu) and not any(sc):
+            raise ValueError("give the grid impedance: r_pu and x_pu, or scr and x_r")
+        for keys, given in ((("r_pu", "x_pu"), pu), (("scr", "x_r"), sc)):
+            if any(given) and not all(given):
+                absent = keys[given.index(False)]
+                raise ValueError(f"missing key grid.{absent} (give both {keys[0]} and {keys[1]})")
+        return self
 
 
 class Node(_Table):
@@ -241,6 +259,88 @@ class Sweep(_Table):
         return self
 
 
+Distribution = Literal["uniform", "normal", "choice"]
+
+
+class CampaignAxis(_Table):
+    """A grid axis: every value is combined with every value of the other axes."""
+    parameter: str                               # dotted key path, as for --set
+    values: list[Union[bool, int, float, str]] = Field(min_length=1)
+    labels: list[str] | None = None
+
+    @model_validator(mode="after")
+    def _labels(self) -> "CampaignAxis":
+        if self.labels is not None and len(self.labels) != len(self.values):
+            raise ValueError(f"{len(self.labels)} labels for {len(self.values)} values")
+        return self
+
+
+class CampaignRandom(_Table):
+    """A sampled parameter; `samples` draws, combined with every grid point."""
+    parameter: str
+    distribution: Distribution
+    samples: Annotated[int, Field(gt=0)]
+    seed: int = 0
+    low: float | None = None                     # uniform: required; normal: optional clip
+    high: float | None = None
+    mean: float | None = None                    # normal
+    std: NonNegative | None = None               # normal
+    values: list[Union[bool, int, float, str]] | None = None   # choice
+
+    @model_validator(mode="after")
+    def _parameters(self) -> "CampaignRandom":
+        need = {"uniform": ("low", "high"), "normal": ("mean", "std"), "choice": ("values",)}
+        allowed = {"uniform": {"low", "high"}, "normal": {"mean", "std", "low", "high"},
+                   "choice": {"values"}}[self.distribution]
+        missing = [k for k in need[self.distribution] if getattr(self, k) is None]
+        if missing:
+            raise ValueError(f"distribution {self.distribution!r} needs {' and '.join(missing)}")
+        extra = [k for k in ("low", "high", "mean", "std", "values")
+                 if getattr(self, k) is not None and k not in allowed]
+        if extra:
+            raise ValueError(f"distribution {self.distribution!r} takes "
+                             f"{', '.join(sorted(allowed))}; not {', '.join(extra)}")
+        if self.low is not None and self.high is not None and self.high < self.low:
+            raise ValueError(f"high ({self.high}) is below low ({self.low})")
+        if self.values is not None and not self.values:
+            raise ValueError("choice needs at least one value")
+        return self
+
+
+class Campaign(_Table):
+    workers: Annotated[int, Field(gt=0)] | None = None   # default: the machine's cores
+    case_timeout: Positive | None = None         # s per case
+    keep: Literal["none", "summary", "all"] = "summary"
+    map: Annotated[list[str], Field(min_length=2, max_length=2)] | None = None
+    map_random: str | None = None                # parameter the loss probability is drawn against
+    grid: list[CampaignAxis] = []
+    random: list[CampaignRandom] = []
+
+    @model_validator(mode="after")
+    def _axes(self) -> "Campaign":
+        if not self.grid and not self.random:
+            raise ValueError("a campaign needs at least one [[campaign.grid]] axis or "
+                             "[[campaign.random]] parameter")
+        names = [a.parameter for a in self.grid] + [r.parameter for r in self.random]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"parameter given twice in the campaign: {', '.join(dup)}")
+        counts = sorted({r.samples for r in self.random})
+        if len(counts) > 1:
+            raise ValueError("every [[campaign.random]] parameter needs the same samples "
+                             f"(sample i draws all of them); got {counts}")
+        if self.map is not None:
+            grid = [a.parameter for a in self.grid]
+            bad = [m for m in self.map if m not in grid]
+            if bad or self.map[0] == self.map[1]:
+                raise ValueError(f"map = {self.map}: needs two different grid axes; "
+                                 f"grid axes are {', '.join(grid) or 'none'}")
+        if self.map_random is not None and self.map_random not in names:
+            raise ValueError(f"map_random = {self.map_random!r} is not a campaign parameter; "
+                             f"they are {', '.join(names)}")
+        return self
+
+
 class Scenario(_Table):
     scenario: Meta = Meta()
     system: SystemBase | None = None
@@ -254,9 +354,12 @@ class Scenario(_Table):
     events: list[EventSpec] = []
     simulation: Simulation
     sweep: Sweep | None = None
+    campaign: Campaign | None = None
 
     @model_validator(mode="after")
     def _sections(self) -> "Scenario":
+        if self.sweep is not None and self.campaign is not None:
+            raise ValueError("give [sweep] or [campaign], not both (a sweep is a one-axis campaign)")
         power = self.grid is not None or bool(self.converters) or bool(self.branches)
         if power:
             missing = [k for k, v in (("system", self.system), ("grid", self.grid)) if v is None]

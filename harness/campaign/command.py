@@ -1,0 +1,120 @@
+"""`cosim run FILE` for a scenario with `[campaign]`: validate every case, run the ones not yet
+complete on Dask, write the cases table and the maps. Exit status 0 when every case ran."""
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+import time
+from pathlib import Path
+
+from harness.campaign.definition import Case, expand, parameters
+from harness.campaign.runner import CASES_FOLDER, RECORDS, CampaignRunner, load_records
+from harness.campaign import table
+from harness.scenario.load import LoadedScenario
+
+DEFINITION = "campaign.json"
+MAPS = "maps"
+
+
+class Progress:
+    """Cases done / total with the ETA and the failures so far (tqdm on a terminal, a line per
+    tenth of the campaign otherwise)."""
+
+    def __init__(self, total: int, done: int, quiet: bool):
+        self.total, self.done, self.failed, self.quiet = total, done, 0, quiet
+        self.start = time.perf_counter()
+        self.bar = None
+        self._next = 0.1
+        if not quiet and sys.stderr.isatty():
+            from tqdm import tqdm
+            self.bar = tqdm(total=total, initial=done, unit="case", desc="campaign", file=sys.stderr,
+                            bar_format="{desc}: {n}/{total} cases {percentage:3.0f}%|{bar}| "
+                                       "[{elapsed}<{remaining}]{postfix}")
+            self.bar.set_postfix_str("0 failed")
+
+    def __call__(self, case: Case, record: dict) -> None:
+        self.done += 1
+        if record["status"] != "ok":
+            self.failed += 1
+        if self.bar is not None:
+            self.bar.set_postfix_str(f"{self.failed} failed", refresh=False)
+            self.bar.update(1)
+        elif not self.quiet and self.done / self.total >= self._next:
+            self._next = (int(self.done / self.total * 10) + 1) / 10
+            print(f"campaign: {self.done}/{self.total} cases, {self.failed} failed, "
+                  f"{time.perf_counter() - self.start:.0f} s", file=sys.stderr)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def run_campaign(loaded: LoadedScenario, out: Path, *, workers: int | None = None,
+                 scheduler: str | None = None, resume: bool = False, quiet: bool = False,
+                 say=print) -> int:
+    campaign = loaded.model.campaign
+    cases = expand(loaded)                    # every case validated before the first runs
+    params = parameters(campaign)
+    unique: dict[str, Case] = {}
+    for case in cases:
+        unique.setdefault(case.id, case)
+    out.mkdir(parents=True, exist_ok=True)
+    if resume:
+        records = {k: r for k, r in load_records(out).items() if k in unique}
+    else:
+        records = {}
+        (out / RECORDS).unlink(missing_ok=True)
+        for stale in (CASES_FOLDER, MAPS):
+            shutil.rmtree(out / stale, ignore_errors=True)
+    complete = {k for k, r in records.items() if r.get("status") == "ok"}
+    todo = [c for k, c in unique.items() if k not in complete]
+    write_definition(loaded, cases, params, out)
+    say(f"campaign: {len(cases)} cases ({len(unique)} distinct), {len(complete)} complete "
+        f"already, {len(todo)} to run")
+    progress = Progress(len(unique), len(complete), quiet)
+    try:
+        if todo:
+            n = workers or campaign.workers
+            with CampaignRunner(out, workers=n, scheduler=scheduler, keep=campaign.keep,
+                                case_timeout=campaign.case_timeout) as runner:
+                records.update(runner.run(todo, on_record=progress))
+    finally:
+        progress.close()
+        df = table.frame(cases, records, params)
+        table.write(df, out)
+    from harness.campaign.maps import draw_maps
+    files = draw_maps(df, load_definition(out), out / MAPS)
+    failed = sorted({c.id for c in cases if records.get(c.id, {}).get("status") != "ok"})
+    say(f"campaign: {len(unique) - len(failed)} of {len(unique)} cases ran; table in "
+        f"{out / table.TABLE_CSV}; {len(files)} maps in {out / MAPS}; "
+        f"`cosim report {out}` writes the report")
+    if failed:
+        for k in failed[:10]:
+            say(f"  failed {k} ({unique[k].title}): {records.get(k, {}).get('error', 'not run')}")
+        if len(failed) > 10:
+            say(f"  ... and {len(failed) - 10} more (see the error column)")
+        say(f"campaign: {len(failed)} case{'s' if len(failed) != 1 else ''} failed")
+        return 1
+    return 0
+
+
+def write_definition(loaded: LoadedScenario, cases: list[Case], params: list[str], out: Path) -> None:
+    campaign = loaded.model.campaign
+    grid = [a.parameter for a in campaign.grid]
+    content = {
+        "scenario": str(loaded.path), "name": loaded.model.scenario.name or loaded.path.stem,
+        "parameters": params, "grid": grid, "random": [r.parameter for r in campaign.random],
+        "labels": {a.parameter: dict(zip(map(str, a.values), a.labels))
+                   for a in campaign.grid if a.labels},
+        "map": campaign.map or grid[:2], "map_random": campaign.map_random or
+        (campaign.random[0].parameter if campaign.random else None),
+        "keep": campaign.keep,
+        "cases": [{"case": c.id, "index": c.index, "values": c.values, "sample": c.sample}
+                  for c in cases],
+    }
+    (out / DEFINITION).write_text(json.dumps(content, indent=1, default=str) + "\n", encoding="utf-8")
+
+
+def load_definition(out: Path) -> dict:
+    return json.loads((Path(out) / DEFINITION).read_text(encoding="utf-8"))

@@ -1,0 +1,262 @@
+"""Stability maps of a campaign (`DIR/maps/`).
+
+Grid maps: over two grid axes, one cell per case colored by the verdict during the fault and
+after clearance, one figure per converter (and the worst over converters when there are
+several) and per combination of the other grid axes. On top, the analytic eq. 12 existence
+boundary: where max_k |a_k| = U_residual, computed from the scenario itself on a fine grid of
+the two axes (numeric axes only; the cells where an equilibrium exists are dotted in any case).
+Random maps: the probability of loss of synchronism (in any window) against a random parameter,
+in bins of equal count, with the Wilson 95 % binomial confidence interval.
+"""
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+
+from harness.analysis.verdicts import LOSS_OF_SYNCHRONISM, NOT_CONVERGED, STATIC_ERROR, SYNCHRONIZED
+
+FAILED = "failed"
+#: worst first: the order in which verdicts combine over converters
+SEVERITY = (FAILED, LOSS_OF_SYNCHRONISM, NOT_CONVERGED, STATIC_ERROR, SYNCHRONIZED)
+COLORS = {SYNCHRONIZED: "#4caf50", STATIC_ERROR: "#ffd54f", NOT_CONVERGED: "#ff9800",
+          LOSS_OF_SYNCHRONISM: "#d32f2f", FAILED: "#424242"}
+#: points per axis of the fine grid the existence boundary is evaluated on
+BOUNDARY_POINTS = 41
+#: z for a two-sided 95 % interval
+Z95 = 1.959964
+
+
+def worst(verdicts) -> str:
+    present = [v if isinstance(v, str) else FAILED for v in verdicts]
+    return min(present, key=lambda v: SEVERITY.index(v) if v in SEVERITY else 0) if present else FAILED
+
+
+def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion k/n."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.=-]+", "_", str(text)).strip("_")
+
+
+def _numeric(values) -> bool:
+    return all(isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
+               for v in values)
+
+
+def _edges(values: list[float]) -> np.ndarray:
+    v = np.asarray(values, dtype=float)
+    if len(v) == 1:
+        return np.array([v[0] - 0.5, v[0] + 0.5])
+    mid = 0.5 * (v[1:] + v[:-1])
+    return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
+
+
+def verdict_of(row, window: str) -> str:
+    if row["status"] != "ok":
+        return FAILED
+    v = row[f"{window}_verdict"]
+    return v if isinstance(v, str) and v else NOT_CONVERGED
+
+
+def existence_boundary(scenario: str, x: str, y: str, xs, ys, fixed: dict):
+    """(X, Y, margin) on a fine grid: U_residual - max_k |a_k| of the scenario's power system
+    with the two axes (and the fixed other axes) set; None when it cannot be evaluated."""
+    from harness.analysis.network import equilibrium_margin
+    from harness.campaign.definition import scenario_case
+    from harness.errors import UserError
+    from harness.scenario.load import load
+    from harness.scenario.powersystem import power_system
+
+    try:
+        base = load(scenario)
+    except UserError:
+        return None
+    ex, ey = _edges(xs), _edges(ys)             # the whole drawn area, not only the cell centres
+    gx = np.linspace(ex[0], ex[-1], BOUNDARY_POINTS)
+    gy = np.linspace(ey[0], ey[-1], BOUNDARY_POINTS)
+    margin = np.full((len(gy), len(gx)), np.nan)
+    for j, yv in enumerate(gy):
+        for i, xv in enumerate(gx):
+            try:
+                case = scenario_case(base, {**fixed, x: float(xv), y: float(yv)})
+                power, _ = power_system(case.scenario.model)
+            except UserError:
+                continue
+            if power.grid.fault is None:
+                return None
+            margin[j, i] = float(np.min(equilibrium_margin(power, "fault")))
+    return gx, gy, margin
+
+
+def grid_maps(df, definition: dict, folder: Path) -> list[Path]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch
+
+    if len(definition.get("map") or []) < 2:
+        return []
+    x, y = definition["map"]
+    others = [p for p in definition["grid"] if p not in (x, y)]
+    labels = definition.get("labels", {})
+    ok = df
+    converters = [c for c in dict.fromkeys(ok["converter"]) if c]
+    targets = converters + (["worst"] if len(converters) > 1 else [])
+    xs = list(dict.fromkeys(ok[x].dropna()))
+    ys = list(dict.fromkeys(ok[y].dropna()))
+    numeric = _numeric(xs) and _numeric(ys)
+    if numeric:
+        xs, ys = sorted(xs), sorted(ys)
+    combos = [()] if not others else list(dict.fromkeys(
+        tuple(r) for r in ok[others].itertuples(index=False, name=None)))
+    files = []
+    for combo in combos:
+        sel = ok
+        for p, v in zip(others, combo):
+            sel = sel[sel[p] == v]
+        fixed = dict(zip(others, combo))
+        boundary = (existence_boundary(definition["scenario"], x, y, xs, ys, fixed)
+                    if numeric else None)
+        for target in targets:
+            fig, axes = plt.subplots(1, 2, figsize=(11, 4.6), sharey=True, constrained_layout=True)
+            for ax, window, title in zip(axes, ("fault", "post_fault"),
+                                         ("during the fault", "after clearance")):
+                _cells(ax, sel, target, window, x, y, xs, ys, numeric)
+                if boundary is not None:
+                    gx, gy, m = boundary
+                    if np.nanmin(m) < 0 < np.nanmax(m):
+                        ax.contour(gx, gy, m, levels=[0.0], colors="k", linewidths=2)
+                ax.set_title(title)
+                ax.set_xlabel(x)
+            axes[0].set_ylabel(y)
+            fixed_text = ", ".join(f"{p} = {labels.get(p, {}).get(str(v), v)}"
+                                   for p, v in fixed.items())
+            who = "worst over converters" if target == "worst" else target
+            fig.suptitle(f"{definition['name']}: {who}" + (f" ({fixed_text})" if fixed_text else ""))
+            handles = [Patch(color=COLORS[v], label=v) for v in reversed(SEVERITY)]
+            handles.append(plt.Line2D([], [], color="k", lw=2,
+                                      label="eq. 12 existence boundary |a| = U_residual"))
+            handles.append(plt.Line2D([], [], color="k", marker=".", ls="",
+                                      label="equilibrium exists (cell)"))
+            fig.legend(handles=handles, loc="outside lower center", ncol=4, fontsize=8)
+            name = "__".join([_slug(target)] + [_slug(f"{p.rsplit('.', 1)[-1]}={v}")
+                                                for p, v in fixed.items()]) + ".png"
+            path = folder / name
+            fig.savefig(path, dpi=110)
+            plt.close(fig)
+            files.append(path)
+    return files
+
+
+def _cells(ax, sel, target, window, x, y, xs, ys, numeric) -> None:
+    from matplotlib.colors import ListedColormap
+
+    grid = np.full((len(ys), len(xs)), np.nan)
+    exists = np.zeros((len(ys), len(xs)), dtype=bool)
+    for (xv, yv), cell in sel.groupby([x, y], sort=False):
+        rows = cell if target == "worst" else cell[cell["converter"] == target]
+        if rows.empty:
+            continue
+        verdicts = [verdict_of(r, window) for _, r in rows.iterrows()]
+        i, j = xs.index(xv), ys.index(yv)
+        grid[j, i] = SEVERITY[::-1].index(worst(verdicts))   # several samples: the worst
+        eq = rows["equilibrium_exists"]
+        exists[j, i] = bool(eq.notna().all() and eq.astype(bool).all())
+    cmap = ListedColormap([COLORS[v] for v in reversed(SEVERITY)])
+    if numeric:
+        ex, ey = _edges(xs), _edges(ys)
+        ax.pcolormesh(ex, ey, np.ma.masked_invalid(grid), cmap=cmap, vmin=-0.5,
+                      vmax=len(SEVERITY) - 0.5, edgecolors="white", linewidth=0.5)
+        px, py = np.meshgrid(xs, ys)
+        ax.set_xticks(xs)
+        ax.set_xticklabels([f"{v:g}" for v in xs], rotation=90 if len(xs) > 8 else 0, fontsize=8)
+        ax.set_yticks(ys)
+        ax.set_yticklabels([f"{v:g}" for v in ys], fontsize=8)
+    else:
+        ax.imshow(np.ma.masked_invalid(grid), cmap=cmap, vmin=-0.5, vmax=len(SEVERITY) - 0.5,
+                  origin="lower", aspect="auto")
+        px, py = np.meshgrid(range(len(xs)), range(len(ys)))
+        ax.set_xticks(range(len(xs)))
+        ax.set_xticklabels([str(v) for v in xs], fontsize=8)
+        ax.set_yticks(range(len(ys)))
+        ax.set_yticklabels([str(v) for v in ys], fontsize=8)
+    ax.plot(px[exists], py[exists], "k.", ms=4)
+
+
+def random_maps(df, definition: dict, folder: Path) -> list[Path]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    p = definition.get("map_random")
+    if not p or p not in df or not definition.get("random"):
+        return []
+    files = []
+    sel = df[df["status"] == "ok"]
+    for conv in [c for c in dict.fromkeys(sel["converter"]) if c]:
+        rows = sel[sel["converter"] == conv]
+        values = rows[p].to_numpy()
+        lost = ((rows["fault_verdict"] == LOSS_OF_SYNCHRONISM)
+                | (rows["post_fault_verdict"] == LOSS_OF_SYNCHRONISM)).to_numpy()
+        if not len(values):
+            continue
+        fig, ax = plt.subplots(figsize=(6.5, 4), constrained_layout=True)
+        if _numeric(list(values)):
+            values = values.astype(float)
+            nbins = max(1, min(10, len(values) // 10))
+            edges = np.unique(np.quantile(values, np.linspace(0, 1, nbins + 1)))
+            idx = np.clip(np.searchsorted(edges, values, side="right") - 1, 0, len(edges) - 2)
+            centres, probs, lo, hi = [], [], [], []
+            for b in range(len(edges) - 1):
+                m = idx == b
+                k, n = int(lost[m].sum()), int(m.sum())
+                if n == 0:
+                    continue
+                centres.append(float(values[m].mean()))
+                probs.append(k / n)
+                lo_b, hi_b = wilson(k, n)
+                lo.append(k / n - lo_b)
+                hi.append(hi_b - k / n)
+            ax.errorbar(centres, probs, yerr=[lo, hi], fmt="o-", capsize=3)
+        else:
+            cats = list(dict.fromkeys(values))
+            probs, lo, hi = [], [], []
+            for c in cats:
+                m = values == c
+                k, n = int(lost[m].sum()), int(m.sum())
+                lo_b, hi_b = wilson(k, n)
+                probs.append(k / n)
+                lo.append(k / n - lo_b)
+                hi.append(hi_b - k / n)
+            ax.errorbar(range(len(cats)), probs, yerr=[lo, hi], fmt="o", capsize=3)
+            ax.set_xticks(range(len(cats)))
+            ax.set_xticklabels([str(c) for c in cats])
+        ax.set_ylim(-0.02, 1.02)
+        ax.set_xlabel(p)
+        ax.set_ylabel("P(loss of synchronism)")
+        ax.set_title(f"{definition['name']}: {conv}, {len(rows)} cases, Wilson 95 % interval",
+                     fontsize=9)
+        path = folder / f"random_{_slug(conv)}__{_slug(p)}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        files.append(path)
+    return files
+
+
+def draw_maps(df, definition: dict, folder: Path) -> list[Path]:
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    if df.empty:
+        return []
+    files = grid_maps(df, definition, folder) if len(definition.get("grid", [])) >= 2 else []
+    return files + random_maps(df, definition, folder)

@@ -1,0 +1,188 @@
+"""Run campaign cases on Dask: a `LocalCluster` of worker processes, or an existing scheduler.
+
+One Dask task per case (`submit`), so a search can add cases while others run (`completed`
+yields records as they finish, including cases submitted during the iteration). A case's
+record is a plain dict (`harness.campaign.worker.execute`): it never raises for a failed run.
+A worker process that dies while running a case (an FMU that segfaults) is replaced by its
+nanny; the scheduler gives that case one more try (`allowed-failures = 1`) and then the record
+says the worker died. Each finished record is appended to `DIR/cases.jsonl` at once.
+
+Why Dask: the same code runs the cases on this machine's cores and on a cluster (a scheduler
+address, dask-jobqueue on Slurm/PBS) without change; its nanny restarts a worker that an FMU
+killed and its scheduler retries the lost task a bounded number of times, both built in;
+tasks are submitted one at a time and gathered as they complete, which the bisection searches
+need. multiprocessing and joblib stop the whole pool (or hang) when a worker segfaults and have
+no cluster story; Ray would do, but it is a large runtime with its own object store and daemon
+for what is here a queue of independent, small tasks.
+"""
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import os
+from pathlib import Path
+from typing import Iterable, Iterator
+
+from distributed import WorkerPlugin
+
+from harness.campaign.definition import Case
+from harness.campaign.worker import execute, warm_up
+from harness.errors import UserError
+
+RECORDS = "cases.jsonl"
+CASES_FOLDER = "cases"
+#: a worker runs one case at a time: one thread, and the scheduler sends it no second task while
+#: one runs (otherwise a queued case would share the blame when a crashing case kills the worker)
+DASK_CONFIG = {
+    "distributed.scheduler.allowed-failures": 1,
+    "distributed.scheduler.worker-saturation": 1.0,
+}
+
+
+class ClusterError(UserError):
+    """The Dask scheduler cannot be reached or started."""
+
+
+class _WarmUp(WorkerPlugin):
+    """Import the harness when a worker (or the replacement of a lost one) starts."""
+    name = "gridsync-warm-up"
+    idempotent = True
+
+    def setup(self, worker) -> None:
+        warm_up()
+
+
+class CampaignRunner:
+    """`with CampaignRunner(out, workers=2) as r: futures = [r.submit(c) for c in cases]` and
+    `for case, record in r.completed(): ...`, or just `r.run(cases)`."""
+
+    def __init__(self, out: str | Path, *, workers: int | None = None, scheduler: str | None = None,
+                 keep: str = "summary", case_timeout: float | None = None):
+        self.out = Path(out)
+        self.workers = workers or os.cpu_count() or 1
+        self.scheduler = scheduler
+        self.keep = keep
+        self.case_timeout = case_timeout
+        self.client = None
+        self._cluster = None
+        self._stack = contextlib.ExitStack()
+        self._pending = None
+        self._cases: dict[str, Case] = {}
+        self._counter = 0
+
+    # -- cluster ---------------------------------------------------------------------------
+    def __enter__(self) -> "CampaignRunner":
+        import dask
+        from distributed import Client, LocalCluster
+
+        self._stack.enter_context(dask.config.set(DASK_CONFIG))
+        try:
+            if self.scheduler:
+                self.client = Client(self.scheduler, timeout="20s")
+            else:
+                self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
+                                             processes=True, dashboard_address=None,
+                                             silence_logs=logging.CRITICAL,
+                                             worker_dashboard_address=None)
+                self.client = Client(self._cluster)
+        except (OSError, TimeoutError) as exc:
+            self.close()
+            where = f"scheduler {self.scheduler}" if self.scheduler else "a local cluster"
+            raise ClusterError(f"cannot start or reach {where}: {exc}") from None
+        self.client.register_plugin(_WarmUp())
+        self.out.mkdir(parents=True, exist_ok=True)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        for thing in (self.client, self._cluster):
+            if thing is not None:
+                with contextlib.suppress(Exception):
+                    thing.close()
+        self.client = self._cluster = None
+        self._stack.close()
+
+    # -- cases -----------------------------------------------------------------------------
+    def folder(self, case: Case) -> Path:
+        return self.out / CASES_FOLDER / case.id
+
+    def submit(self, case: Case):
+        """One Dask task for `case`; its future resolves to the case's record."""
+        from distributed import as_completed
+
+        self._counter += 1
+        future = self.client.submit(execute, case, str(self.folder(case)), self.keep,
+                                    self.case_timeout, key=f"case-{case.id}-{self._counter}",
+                                    pure=False)
+        self._cases[future.key] = case
+        if self._pending is None:
+            self._pending = as_completed([future])
+        else:
+            self._pending.add(future)
+        return future
+
+    def completed(self) -> Iterator[tuple[Case, dict]]:
+        """(case, record) for every submitted case as it finishes, in completion order;
+        cases submitted while iterating are included. Each record is also appended to
+        `cases.jsonl`."""
+        if self._pending is None:
+            return
+        for future in self._pending:
+            case = self._cases.pop(future.key)
+            record = self.record(case, future)
+            future.release()
+            self.store(case, record)
+            yield case, record
+        self._pending = None
+
+    def record(self, case: Case, future) -> dict:
+        """The finished future's record; a lost worker or a cancelled task becomes a failed one."""
+        from distributed import KilledWorker
+
+        try:
+            return future.result()
+        except KilledWorker as exc:
+            reason = ("the worker process died while running this case, and again on the one "
+                      f"retry (an FMU crash?); last worker: {getattr(exc, 'last_worker', '')}")
+            reason = reason.replace(": None", "").rstrip(": ")
+        except Exception as exc:              # cancelled, scheduler gone, unpicklable result
+            reason = f"not run: {type(exc).__name__}: {exc}"
+        return {"case": case.id, "status": "failed", "error": reason, "sim_s": None,
+                "run_s": None,
+                "converters": [{"converter": c.name} for c in case.scenario.model.converters]}
+
+    def store(self, case: Case, record: dict) -> None:
+        line = dict(record, index=case.index, values=case.values, sample=case.sample)
+        with open(self.out / RECORDS, "a", encoding="utf-8") as fh:
+            fh.write(json.dumps(line, default=str) + "\n")
+
+    def run(self, cases: Iterable[Case], on_record=None) -> dict[str, dict]:
+        """Run every case; records by case id. `on_record(case, record)` as each finishes."""
+        for case in cases:
+            self.submit(case)
+        records = {}
+        for case, record in self.completed():
+            records[case.id] = record
+            if on_record is not None:
+                on_record(case, record)
+        return records
+
+
+def load_records(out: str | Path) -> dict[str, dict]:
+    """The last record of each case in `DIR/cases.jsonl` (empty when there is none)."""
+    path = Path(out) / RECORDS
+    records: dict[str, dict] = {}
+    if not path.exists():
+        return records
+    for line in path.read_text(encoding="utf-8").splitlines():
+        if not line.strip():
+            continue
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError:
+            continue                       # a line cut short by a killed run: that case reruns
+        records[rec["case"]] = rec
+    return records
