@@ -53,42 +53,76 @@ class Progress:
 def run_campaign(loaded: LoadedScenario, out: Path, *, workers: int | None = None,
                  scheduler: str | None = None, resume: bool = False, quiet: bool = False,
                  say=print) -> int:
+    from harness.campaign import critical
+
     campaign = loaded.model.campaign
     cases = expand(loaded)                    # every case validated before the first runs
     params = parameters(campaign)
+    tasks = critical.plan(loaded, table.COLUMNS + table.COMPLIANCE) if campaign.search else []
     unique: dict[str, Case] = {}
     for case in cases:
         unique.setdefault(case.id, case)
     out.mkdir(parents=True, exist_ok=True)
+    earlier = load_records(out) if resume else {}
     if resume:
-        records = {k: r for k, r in load_records(out).items() if k in unique}
+        records = {k: r for k, r in earlier.items() if k in unique}
     else:
         records = {}
         (out / RECORDS).unlink(missing_ok=True)
         for stale in (CASES_FOLDER, MAPS):
             shutil.rmtree(out / stale, ignore_errors=True)
+        for stale in (critical.CRITICAL_CSV, critical.CRITICAL_PARQUET):
+            (out / stale).unlink(missing_ok=True)
     complete = {k for k, r in records.items() if r.get("status") == "ok"}
     todo = [c for k, c in unique.items() if k not in complete]
     write_definition(loaded, cases, params, out)
     say(f"campaign: {len(cases)} cases ({len(unique)} distinct), {len(complete)} complete "
         f"already, {len(todo)} to run")
+    if tasks:
+        say(f"campaign: {len(tasks)} search{'es' if len(tasks) != 1 else ''} "
+            f"(at most {critical.budget(tasks)} runs, fewer where they share runs)")
     progress = Progress(len(unique), len(complete), quiet)
+    crit = None
     try:
-        if todo:
+        if todo or tasks:
             n = workers or campaign.workers
             with CampaignRunner(out, workers=n, scheduler=scheduler, keep=campaign.keep,
                                 case_timeout=campaign.case_timeout) as runner:
-                records.update(runner.run(todo, on_record=progress))
+                for case in todo:
+                    runner.submit(case)
+                # searches step as their cases finish, sharing the workers with the grid
+                searches = critical.Scheduler(loaded, tasks, runner.submit, known={
+                    k: r for k, r in {**earlier, **records}.items() if r.get("status") == "ok"})
+                searches.expect(c.id for c in todo)
+                searches.start()
+                for case, record in runner.completed():
+                    if case.id in unique:
+                        records[case.id] = record
+                        progress(case, record)
+                    searches.offer(case, record)
     finally:
         progress.close()
         df = table.frame(cases, records, params)
         table.write(df, out)
+        if tasks:
+            crit = critical.frame(tasks)
+            critical.write(crit, out)
     from harness.campaign.maps import draw_maps
-    files = draw_maps(df, load_definition(out), out / MAPS)
+    files = draw_maps(df, load_definition(out), out / MAPS, critical=crit)
     failed = sorted({c.id for c in cases if records.get(c.id, {}).get("status") != "ok"})
     say(f"campaign: {len(unique) - len(failed)} of {len(unique)} cases ran; table in "
         f"{out / table.TABLE_CSV}; {len(files)} maps in {out / MAPS}; "
         f"`cosim report {out}` writes the report")
+    bad_searches = 0
+    if crit is not None:
+        for line in critical.describe(crit):
+            say(f"  {line}")
+        bad_searches = int((crit["status"] == "failed").sum())
+        say(f"campaign: searches in {out / critical.CRITICAL_CSV}")
+    if bad_searches and not failed:
+        say(f"campaign: {bad_searches} search{'es' if bad_searches != 1 else ''} failed "
+            "(a run failed; see the reason column)")
+        return 1
     if failed:
         for k in failed[:10]:
             say(f"  failed {k} ({unique[k].title}): {records.get(k, {}).get('error', 'not run')}")

@@ -98,7 +98,83 @@ def existence_boundary(scenario: str, x: str, y: str, xs, ys, fixed: dict):
     return gx, gy, margin
 
 
-def grid_maps(df, definition: dict, folder: Path) -> list[Path]:
+def critical_line(ax, critical, target, x, y, xs, ys, numeric, fixed: dict) -> bool:
+    """The found boundary of the searches along `x` or `y` (one critical value per value of
+    the other axis, its bracket as an error bar) over the cells; True when something was drawn.
+    Non-numeric axes are drawn on their cell index (a value between two cells interpolated)."""
+    if critical is None or critical.empty:
+        return False
+    drawn = False
+    for along, across, along_vals, across_vals in ((x, y, xs, ys), (y, x, ys, xs)):
+        sel = critical[(critical["parameter"] == along) & (critical["status"] == "found")
+                       & (critical["converter"] == target)]
+        if across not in sel:
+            continue
+        for p, v in fixed.items():
+            if p in sel:
+                sel = sel[sel[p] == v]
+        pts = [(r[across], r["critical"], r["critical_low"], r["critical_high"])
+               for _, r in sel.iterrows() if r[across] in list(across_vals)]
+        if not pts:
+            continue
+        pts.sort(key=lambda q: list(across_vals).index(q[0]))
+
+        def pos(v, vals):
+            if numeric:
+                return float(v)
+            if _numeric(vals):                   # cells at their index: interpolate between them
+                return float(np.interp(v, np.asarray(vals, float), np.arange(len(vals))))
+            return float(list(vals).index(v))
+        a = [pos(q[1], along_vals) for q in pts]
+        err = [[a_i - pos(q[2], along_vals) for a_i, q in zip(a, pts)],
+               [pos(q[3], along_vals) - a_i for a_i, q in zip(a, pts)]]
+        c = [pos(q[0], across_vals) for q in pts]
+        if along == x:
+            ax.errorbar(a, c, xerr=err, color="#1565c0", marker="D", ms=5, lw=2, capsize=3)
+        else:
+            ax.errorbar(c, a, yerr=err, color="#1565c0", marker="D", ms=5, lw=2, capsize=3)
+        drawn = True
+    return drawn
+
+
+def existence_steps(ax, scenario: str, x: str, y: str, xs, ys, fixed: dict) -> None:
+    """With one numeric axis and one of categories (cells at their index): the eq. 12
+    existence boundary along the numeric axis, as a segment across each category's row."""
+    from harness.analysis.network import equilibrium_margin
+    from harness.campaign.definition import scenario_case
+    from harness.errors import UserError
+    from harness.scenario.load import load
+    from harness.scenario.powersystem import power_system
+
+    if _numeric(xs) == _numeric(ys):
+        return
+    along, across, along_vals, across_vals = (x, y, xs, ys) if _numeric(xs) else (y, x, ys, xs)
+    try:
+        base = load(scenario)
+    except UserError:
+        return
+    fine = np.linspace(min(along_vals), max(along_vals), BOUNDARY_POINTS)
+    for k, cat in enumerate(across_vals):
+        margin = []
+        for v in fine:
+            try:
+                case = scenario_case(base, {**fixed, across: cat, along: float(v)})
+                power, _ = power_system(case.scenario.model)
+            except UserError:
+                return
+            if power.grid.fault is None:
+                return
+            margin.append(float(np.min(equilibrium_margin(power, "fault"))))
+        m = np.asarray(margin)
+        cross = np.nonzero(np.sign(m[1:]) != np.sign(m[:-1]))[0]
+        for i in cross:
+            at = fine[i] - m[i] * (fine[i + 1] - fine[i]) / (m[i + 1] - m[i])
+            p = float(np.interp(at, np.asarray(along_vals, float), np.arange(len(along_vals))))
+            seg = ([p, p], [k - 0.5, k + 0.5]) if along == x else ([k - 0.5, k + 0.5], [p, p])
+            ax.plot(*seg, color="k", lw=2)
+
+
+def grid_maps(df, definition: dict, folder: Path, critical=None) -> list[Path]:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -132,6 +208,9 @@ def grid_maps(df, definition: dict, folder: Path) -> list[Path]:
             for ax, window, title in zip(axes, ("fault", "post_fault"),
                                          ("during the fault", "after clearance")):
                 _cells(ax, sel, target, window, x, y, xs, ys, numeric)
+                found = critical_line(ax, critical, target, x, y, xs, ys, numeric, fixed)
+                if boundary is None and not numeric:
+                    existence_steps(ax, definition["scenario"], x, y, xs, ys, fixed)
                 if boundary is not None:
                     gx, gy, m = boundary
                     if np.nanmin(m) < 0 < np.nanmax(m):
@@ -148,6 +227,9 @@ def grid_maps(df, definition: dict, folder: Path) -> list[Path]:
                                       label="eq. 12 existence boundary |a| = U_residual"))
             handles.append(plt.Line2D([], [], color="k", marker=".", ls="",
                                       label="equilibrium exists (cell)"))
+            if found:
+                handles.append(plt.Line2D([], [], color="#1565c0", marker="D", lw=2,
+                                          label="critical value found by bisection (bracket)"))
             fig.legend(handles=handles, loc="outside lower center", ncol=4, fontsize=8)
             name = "__".join([_slug(target)] + [_slug(f"{p.rsplit('.', 1)[-1]}={v}")
                                                 for p, v in fixed.items()]) + ".png"
@@ -253,10 +335,13 @@ def random_maps(df, definition: dict, folder: Path) -> list[Path]:
     return files
 
 
-def draw_maps(df, definition: dict, folder: Path) -> list[Path]:
+def draw_maps(df, definition: dict, folder: Path, critical=None) -> list[Path]:
+    """The grid and random maps; `critical` (the searches' table) adds the found boundaries to
+    the grid maps' fault panels."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     if df.empty:
         return []
-    files = grid_maps(df, definition, folder) if len(definition.get("grid", [])) >= 2 else []
+    files = (grid_maps(df, definition, folder, critical)
+             if len(definition.get("grid", [])) >= 2 else [])
     return files + random_maps(df, definition, folder)

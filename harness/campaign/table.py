@@ -15,6 +15,9 @@ TABLE_CSV = "cases.csv"
 TABLE_PARQUET = "cases.parquet"
 COLUMNS = ("fault_verdict", "post_fault_verdict", "slips", "peak_freq_dev_hz", "resync_time_s",
            "final_u_q", "a_hat", "a_theory", "equilibrium_exists", "run_s")
+#: the time to the first slip and the compliance checks (None without a profile)
+COMPLIANCE = ("time_to_first_slip_s", "compliance_pass", "iq_rise_time_s", "iq_settling_time_s",
+              "k_factor", "p_recovery_time_s")
 EXTRA = ("sample", "angle_fault_start_rad", "angle_first_swing_rad")
 
 
@@ -37,8 +40,9 @@ def frame(cases: list[Case], records: dict[str, dict], parameters: list[str]):
             row["run_s"] = rec.get("run_s")
             row["sample"] = case.sample
             row.update({c: conv.get(c) for c in EXTRA[1:]})
+            row.update({c: conv.get(c) for c in COMPLIANCE})
             rows.append(row)
-    columns = ["case", *parameters, "converter", "status", "error", *COLUMNS, *EXTRA]
+    columns = ["case", *parameters, "converter", "status", "error", *COLUMNS, *EXTRA, *COMPLIANCE]
     df = pd.DataFrame(rows, columns=columns)
     for p in parameters:                   # one type per column: numbers, else text
         values = [v for v in df[p] if v is not None]
@@ -46,10 +50,11 @@ def frame(cases: list[Case], records: dict[str, dict], parameters: list[str]):
                               for v in values):
             df[p] = df[p].map(lambda v: None if v is None else str(v))
     df["equilibrium_exists"] = df["equilibrium_exists"].astype("boolean")
+    df["compliance_pass"] = df["compliance_pass"].astype("boolean")
     df["slips"] = df["slips"].astype("Int64")
     df["sample"] = df["sample"].astype("Int64")
     for c in ("peak_freq_dev_hz", "resync_time_s", "final_u_q", "a_hat", "a_theory", "run_s",
-              "angle_fault_start_rad", "angle_first_swing_rad"):
+              "angle_fault_start_rad", "angle_first_swing_rad", *COMPLIANCE[:1], *COMPLIANCE[2:]):
         df[c] = pd.to_numeric(df[c], errors="coerce").astype(float)
     return df
 

@@ -68,7 +68,8 @@ def execute(case, folder: str, keep: str = "summary", timeout: float | None = No
                           watch=_deadline(timeout))
         summary = result["summary"]
         record["sim_s"] = summary["timings"].get("run_s")
-        record["converters"] = rows(summary["verdicts"], result["compiled"].converters)
+        record["converters"] = [dict(r, **compliance_columns(summary, r["converter"]))
+                                for r in rows(summary["verdicts"], result["compiled"].converters)]
         trajectories = angle_trajectories(result)
         record["converters"] = [dict(r, **trajectories.get(r["converter"], {}).get("features", {}))
                                 for r in record["converters"]]
@@ -131,6 +132,22 @@ def rows(verdicts: dict, converters) -> list[dict]:
             "a_theory": v.get("a_theory"),
             "equilibrium_exists": v.get("equilibrium_exists"),
         })
+    return out
+
+
+def compliance_columns(summary: dict, name: str) -> dict:
+    """`time_to_first_slip_s` (a verdict quantity), `compliance_pass` and the value of each
+    compliance quantity (the first check of a quantity; None without checks)."""
+    from harness.analysis.compliance import QUANTITIES, all_pass
+
+    judged = summary.get("compliance") or {}
+    out = {q: None for q in QUANTITIES}
+    out["time_to_first_slip_s"] = (summary.get("verdicts") or {}).get(name, {}).get(
+        "time_to_first_slip_s")
+    for r in judged.get(name, []):
+        if r["quantity"] != "time_to_first_slip_s" and out[r["quantity"]] is None:
+            out[r["quantity"]] = r["value"]
+    out["compliance_pass"] = all_pass(judged, name) if judged else None
     return out
 
 

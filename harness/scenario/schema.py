@@ -339,6 +339,34 @@ class CampaignRandom(_Table):
         return self
 
 
+CriterionValue = Union[bool, int, float, str]
+
+
+class CampaignSearch(_Table):
+    """A critical value by bisection over `parameter` in [low, high] for every grid point
+    (harness.campaign.search; scenarios/README.md: how it combines with the grid)."""
+    parameter: str                               # dotted key path, as for --set
+    low: float
+    high: float
+    tolerance: Positive                          # width of the final bracket, in the parameter's unit
+    stable_when: dict[str, Union[CriterionValue, list[CriterionValue]]] = Field(min_length=1)
+    per: Literal["converter", "worst"] = "converter"
+    scan: Annotated[int, Field(ge=0)] = 3        # interior points of the first batch
+    set: dict[str, Union[CriterionValue, list[CriterionValue]]] = {}   # fixed overrides
+    name: str | None = None
+
+    @model_validator(mode="after")
+    def _range(self) -> "CampaignSearch":
+        if not self.high > self.low:
+            raise ValueError(f"high ({self.high}) must be above low ({self.low})")
+        if self.tolerance >= self.high - self.low:
+            raise ValueError(f"tolerance ({self.tolerance}) must be below high - low "
+                             f"({self.high - self.low:g})")
+        if self.parameter in self.set:
+            raise ValueError(f"set fixes the searched parameter {self.parameter!r}")
+        return self
+
+
 class Campaign(_Table):
     workers: Annotated[int, Field(gt=0)] | None = None   # default: the machine's cores
     case_timeout: Positive | None = None         # s per case
@@ -347,12 +375,13 @@ class Campaign(_Table):
     map_random: str | None = None                # parameter the loss probability is drawn against
     grid: list[CampaignAxis] = []
     random: list[CampaignRandom] = []
+    search: list[CampaignSearch] = []
 
     @model_validator(mode="after")
     def _axes(self) -> "Campaign":
-        if not self.grid and not self.random:
+        if not self.grid and not self.random and not self.search:
             raise ValueError("a campaign needs at least one [[campaign.grid]] axis or "
-                             "[[campaign.random]] parameter")
+                             "[[campaign.random]] parameter, or a [[campaign.search]]")
         names = [a.parameter for a in self.grid] + [r.parameter for r in self.random]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
