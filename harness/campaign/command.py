@@ -83,6 +83,7 @@ def run_campaign(loaded: LoadedScenario, out: Path, *, workers: int | None = Non
             f"(at most {critical.budget(tasks)} runs, fewer where they share runs)")
     progress = Progress(len(unique), len(complete), quiet)
     crit = None
+    searches = None
     try:
         if todo or tasks:
             n = workers or campaign.workers
@@ -118,7 +119,9 @@ def run_campaign(loaded: LoadedScenario, out: Path, *, workers: int | None = Non
         for line in critical.describe(crit):
             say(f"  {line}")
         bad_searches = int((crit["status"] == "failed").sum())
-        say(f"campaign: searches in {out / critical.CRITICAL_CSV}")
+        own = searches.submitted if searches is not None else 0
+        say(f"campaign: searches ran {own} case{'s' if own != 1 else ''} of their own; "
+            f"results in {out / critical.CRITICAL_CSV}")
     if bad_searches and not failed:
         say(f"campaign: {bad_searches} search{'es' if bad_searches != 1 else ''} failed "
             "(a run failed; see the reason column)")

@@ -76,5 +76,20 @@ def test_longest_fault_without_a_slip_for_the_srf_pll(campaign):
     assert r["critical_low"] - 0.2 <= t_slip + ROW
     assert r["critical_low"] - 0.2 - ROW <= t_slip <= r["critical_high"] - 0.2 + ROW
     assert (out / "critical.parquet").exists() and (out / "maps" / "vsc1.png").exists()
+    # 10 grid cases + 7 + 3 + 9 search steps of their own (each search's bounds at residual
+    # 0.05 / 0.3 and the full fault at 0.7 s are grid cases): 29 runs, one record each
+    assert len((out / "cases.jsonl").read_text().splitlines()) == 29
     for col in ("compliance_pass", "time_to_first_slip_s", "iq_rise_time_s", "k_factor"):
         assert col in cases.columns
+
+
+@pytest.mark.slow
+def test_compliance_columns_of_the_cases(campaign):
+    _, _, cases = campaign
+    srf = cases[cases["converters.vsc1.sync_method"] == "srf"].set_index("grid.fault.residual")
+    # the scenario's checks: rise time <= 0.03 s (default Tc: 2.3 * 0.24 ms after the first
+    # sample, to one row) and no slip within 1 s of inception
+    assert (srf["iq_rise_time_s"] <= 0.24e-3 * 2.303 + 2e-4 + 1e-9).all()
+    assert not srf.loc[0.05, "compliance_pass"] and srf.loc[0.05, "time_to_first_slip_s"] > 0
+    assert srf.loc[0.15, "compliance_pass"] and pd.isna(srf.loc[0.15, "time_to_first_slip_s"])
+    assert srf["k_factor"].isna().all()          # no k_factor check in the scenario
