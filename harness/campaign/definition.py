@@ -94,7 +94,7 @@ def expand(loaded: LoadedScenario) -> list[Case]:
     draws = [draw(r) for r in campaign.random]
     n_samples = campaign.random[0].samples if campaign.random else 0
     cases: list[Case] = []
-    seen: dict[str, int] = {}
+    seen: dict[str, tuple[int, tuple]] = {}
     grid_points = itertools.product(*[range(len(a.values)) for a in axes]) if axes else [()]
     for point in grid_points:
         values = {a.parameter: a.values[i] for a, i in zip(axes, point)}
@@ -106,10 +106,10 @@ def expand(loaded: LoadedScenario) -> list[Case]:
             index = len(cases)
             context = f"{where(loaded, 'campaign')}: campaign case {index}"
             case = scenario_case(loaded, vals, index, labels, sample, context)
-            if case.id in seen and sample is None:
-                raise ScenarioError(f"{where(loaded, 'campaign')}: campaign cases {seen[case.id]} "
+            if case.id in seen and seen[case.id][1] != point:
+                raise ScenarioError(f"{where(loaded, 'campaign')}: campaign cases {seen[case.id][0]} "
                                     f"and {index} are the same scenario ({case.title}); "
                                     "an axis repeats a value or sets a key that changes nothing")
-            seen.setdefault(case.id, index)
+            seen.setdefault(case.id, (index, point))
             cases.append(case)
     return cases

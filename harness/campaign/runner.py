@@ -21,6 +21,7 @@ import contextlib
 import json
 import logging
 import os
+import warnings
 from pathlib import Path
 from typing import Iterable, Iterator
 
@@ -81,10 +82,12 @@ class CampaignRunner:
             if self.scheduler:
                 self.client = Client(self.scheduler, timeout="20s")
             else:
-                self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
-                                             processes=True, dashboard_address=None,
-                                             silence_logs=logging.CRITICAL,
-                                             worker_dashboard_address=None)
+                with warnings.catch_warnings():   # "port 8787 in use": no dashboard is served
+                    warnings.simplefilter("ignore", UserWarning)
+                    self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
+                                                 processes=True, dashboard_address=None,
+                                                 silence_logs=logging.CRITICAL,
+                                                 worker_dashboard_address=None)
                 self.client = Client(self._cluster)
         except (OSError, TimeoutError) as exc:
             self.close()
@@ -145,9 +148,10 @@ class CampaignRunner:
         try:
             return future.result()
         except KilledWorker as exc:
-            reason = ("the worker process died while running this case, and again on the one "
-                      f"retry (an FMU crash?); last worker: {getattr(exc, 'last_worker', '')}")
-            reason = reason.replace(": None", "").rstrip(": ")
+            last = getattr(getattr(exc, "last_worker", None), "address", None)
+            reason = ("worker lost: the worker process died while running this case, and again "
+                      "on its one retry (an FMU that crashes the process?)"
+                      + (f"; last worker {last}" if last else ""))
         except Exception as exc:              # cancelled, scheduler gone, unpicklable result
             reason = f"not run: {type(exc).__name__}: {exc}"
         return {"case": case.id, "status": "failed", "error": reason, "sim_s": None,
