@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
+from harness.campaign import table
 from harness.campaign.definition import Case, draw, scenario_case
 from harness.campaign.search import SearchGroup, step_count
 from harness.scenario.load import LoadedScenario, ScenarioError, where
@@ -184,21 +185,7 @@ def frame(tasks: list[SearchTask]):
 
 def write(df, out: Path) -> list[Path]:
     """critical.csv and (with pyarrow) critical.parquet, each written whole then moved in place."""
-    out = Path(out)
-    files = []
-    tmp = out / (CRITICAL_CSV + ".tmp")
-    df.to_csv(tmp, index=False)
-    tmp.replace(out / CRITICAL_CSV)
-    files.append(out / CRITICAL_CSV)
-    try:
-        import pyarrow  # noqa: F401
-    except ImportError:
-        return files
-    tmp = out / (CRITICAL_PARQUET + ".tmp")
-    df.to_parquet(tmp, index=False)
-    tmp.replace(out / CRITICAL_PARQUET)
-    files.append(out / CRITICAL_PARQUET)
-    return files
+    return table.write(df, out, CRITICAL_CSV, CRITICAL_PARQUET)
 
 
 def describe(df, limit: int = 20) -> list[str]:

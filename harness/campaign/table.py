@@ -59,22 +59,23 @@ def frame(cases: list[Case], records: dict[str, dict], parameters: list[str]):
     return df
 
 
-def write(df, out: Path) -> list[Path]:
-    """cases.csv and (with pyarrow) cases.parquet, each written whole then moved into place."""
+def write(df, out: Path, csv: str = TABLE_CSV, parquet: str = TABLE_PARQUET) -> list[Path]:
+    """cases.csv and (with pyarrow) cases.parquet (or other names), each written whole then
+    moved into place."""
     out = Path(out)
     files = []
-    tmp = out / (TABLE_CSV + ".tmp")
+    tmp = out / (csv + ".tmp")
     df.to_csv(tmp, index=False)
-    tmp.replace(out / TABLE_CSV)
-    files.append(out / TABLE_CSV)
+    tmp.replace(out / csv)
+    files.append(out / csv)
     try:
         import pyarrow  # noqa: F401
     except ImportError:
         return files
-    tmp = out / (TABLE_PARQUET + ".tmp")
+    tmp = out / (parquet + ".tmp")
     df.to_parquet(tmp, index=False)
-    tmp.replace(out / TABLE_PARQUET)
-    files.append(out / TABLE_PARQUET)
+    tmp.replace(out / parquet)
+    files.append(out / parquet)
     return files
 
 
