@@ -15,7 +15,7 @@ TABLE_CSV = "cases.csv"
 TABLE_PARQUET = "cases.parquet"
 COLUMNS = ("fault_verdict", "post_fault_verdict", "slips", "peak_freq_dev_hz", "resync_time_s",
            "final_u_q", "a_hat", "a_theory", "equilibrium_exists", "run_s")
-EXTRA = ("sample", "angle_fault_start_rad", "angle_first_swing_rad")
+EXTRA = ("sample", "u_residual", "angle_fault_start_rad", "angle_first_swing_rad")
 
 
 def frame(cases: list[Case], records: dict[str, dict], parameters: list[str]):
@@ -49,7 +49,7 @@ def frame(cases: list[Case], records: dict[str, dict], parameters: list[str]):
     df["slips"] = df["slips"].astype("Int64")
     df["sample"] = df["sample"].astype("Int64")
     for c in ("peak_freq_dev_hz", "resync_time_s", "final_u_q", "a_hat", "a_theory", "run_s",
-              "angle_fault_start_rad", "angle_first_swing_rad"):
+              "u_residual", "angle_fault_start_rad", "angle_first_swing_rad"):
         df[c] = pd.to_numeric(df[c], errors="coerce").astype(float)
     return df
 

@@ -173,7 +173,8 @@ def angle_trajectories(result: dict) -> dict:
                     swing = float(aw[i])
         step = max(1, len(tw) // TRAJECTORY_POINTS)
         out[name] = {
-            "features": {"angle_fault_start_rad": a0, "angle_first_swing_rad": swing},
+            "features": {"angle_fault_start_rad": a0, "angle_first_swing_rad": swing,
+                         "u_residual": f.residual},
             "trajectory": {"t": [round(float(x), 6) for x in tw[::step]],
                            "angle": [round(float(x), 5) for x in aw[::step]],
                            "f_dev": [round(float(x), 4) for x in fw[::step]]},

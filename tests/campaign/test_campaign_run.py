@@ -160,3 +160,14 @@ values = [0.05, 0.3]
         rows = by_mode[mode]
         assert (rows["status"] == "failed").all()
         assert rows["error"].str.contains(reason).all(), (mode, list(rows["error"]))
+
+
+def test_report_and_maps(random_campaign, capsys):
+    _, out = random_campaign
+    maps = sorted(p.name for p in (out / "maps").glob("*.png"))
+    assert maps == ["random_vsc1__converters.vsc1.kp.png"]
+    assert main(["report", str(out)]) == 0
+    text = (out / "report.md").read_text()
+    assert "## Campaign: Case A" in text and "4 cases, 4 with a record, 4 ran, 0 failed" in text
+    assert "## Verdicts against the eq. 12 existence boundary" in text
+    assert "(maps/random_vsc1__converters.vsc1.kp.png)" in text
