@@ -18,7 +18,7 @@ COLUMNS = ("fault_verdict", "post_fault_verdict", "slips", "peak_freq_dev_hz", "
 #: the time to the first slip and the compliance checks (None without a profile)
 COMPLIANCE = ("time_to_first_slip_s", "compliance_pass", "iq_rise_time_s", "iq_settling_time_s",
               "k_factor", "p_recovery_time_s")
-EXTRA = ("sample", "angle_fault_start_rad", "angle_first_swing_rad")
+EXTRA = ("sample", "u_residual", "angle_fault_start_rad", "angle_first_swing_rad")
 
 
 def frame(cases: list[Case], records: dict[str, dict], parameters: list[str]):
@@ -54,7 +54,8 @@ def frame(cases: list[Case], records: dict[str, dict], parameters: list[str]):
     df["slips"] = df["slips"].astype("Int64")
     df["sample"] = df["sample"].astype("Int64")
     for c in ("peak_freq_dev_hz", "resync_time_s", "final_u_q", "a_hat", "a_theory", "run_s",
-              "angle_fault_start_rad", "angle_first_swing_rad", *COMPLIANCE[:1], *COMPLIANCE[2:]):
+              "u_residual", "angle_fault_start_rad", "angle_first_swing_rad",
+              *COMPLIANCE[:1], *COMPLIANCE[2:]):
         df[c] = pd.to_numeric(df[c], errors="coerce").astype(float)
     return df
 
