@@ -206,3 +206,36 @@ def describe(df, limit: int = 20) -> list[str]:
     if len(df) > limit:
         lines.append(f"... and {len(df) - limit} more rows")
     return lines
+
+
+def report_lines(folder: Path) -> list[str]:
+    """The campaign report's section on the searches (none without `critical.csv`)."""
+    import pandas as pd
+
+    path = Path(folder) / CRITICAL_CSV
+    if not path.exists():
+        return []
+    df = pd.read_csv(path)
+    if df.empty:
+        return []
+    skip = {"search", "sample", "group_runs", *RESULT_COLUMNS}
+    params = [c for c in df.columns if c not in skip]
+    lines = ["## Critical values (bisection)", "",
+             "One row per search, grid point and converter; `found`: the boundary lies in "
+             "[low, high] (stable on the `stable side`); `stable/unstable at both bounds`: the "
+             "bounds and the scan points agree; `not_monotonic`: the outcome changes more than "
+             "once along them; `failed`: a run failed (never read as the criterion).", "",
+             "| search | " + " | ".join(f"`{p}`" for p in params)
+             + " | converter | parameter | status | critical | bracket | stable side | runs |",
+             "|" + "---|" * (len(params) + 8)]
+    for _, r in df.iterrows():
+        cells = ["-" if pd.isna(r[p]) else str(r[p]) for p in params]
+        found = r["status"] == "found"
+        status = str(r["status"]) + (f" ({r['reason']})" if isinstance(r["reason"], str)
+                                     and r["reason"] else "")
+        lines.append(f"| {r['search']} | " + " | ".join(cells) + f" | {r['converter']} | "
+                     f"`{r['parameter']}` | {status.replace('|', '/')} | "
+                     + (f"{r['critical']:.6g} | [{r['critical_low']:.6g}, {r['critical_high']:.6g}]"
+                        if found else "- | -")
+                     + f" | {r['stable_side'] if found else '-'} | {r['runs']} |")
+    return lines + [""]

@@ -212,6 +212,8 @@ def campaign_section(folder: Path, report_dir: Path) -> list[str]:
             err = str(r["error"]).replace("|", "\\|").replace("\n", " ")
             lines.append(f"| {r['case']} | {_fmt_case(definition, r, definition['parameters'])} | {err} |")
         lines.append("")
+    from harness.campaign.critical import report_lines
+    lines += report_lines(folder)
     lines += basin_section(df, definition, folder)
     mat = matrices(df, definition)
     if mat:

@@ -259,13 +259,9 @@ class Sweep(_Table):
         return self
 
 
-#: the quantities of `harness.analysis.compliance` (kept here so the schema needs no analysis import)
-COMPLIANCE_QUANTITIES = ("iq_rise_time_s", "iq_settling_time_s", "k_factor", "p_recovery_time_s",
-                         "time_to_first_slip_s")
-
-
 class ComplianceCheck(_Table):
-    """One grid-code check: a quantity per converter against `min` and/or `max`."""
+    """One grid-code check: a quantity per converter against `min` and/or `max` (the quantities
+    of `harness.analysis.compliance.QUANTITIES`, repeated so the schema imports no analysis)."""
     quantity: Literal["iq_rise_time_s", "iq_settling_time_s", "k_factor", "p_recovery_time_s",
                       "time_to_first_slip_s"]
     name: str | None = None

@@ -1,4 +1,5 @@
 """Every scenario rerun on the committed FMUs matches its golden baseline (tolerances: harness.baseline)."""
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -6,7 +7,15 @@ import pytest
 from harness import baseline
 
 ROOT = Path(__file__).resolve().parents[2]
-SCENARIOS = sorted((ROOT / "scenarios").glob("*.toml"))
+
+
+def _is_campaign(path: Path) -> bool:
+    # a [campaign] is many scenarios: no trajectory of its own; its cases and tables are
+    # checked by tests/campaign and tests/critical
+    return "campaign" in tomllib.loads(path.read_text(encoding="utf-8"))
+
+
+SCENARIOS = sorted(p for p in (ROOT / "scenarios").glob("*.toml") if not _is_campaign(p))
 
 
 def test_every_scenario_has_a_baseline():

@@ -6,6 +6,7 @@ rows is exact to one row, hence the 1e-4 s tolerances below.
 from __future__ import annotations
 
 import math
+import typing
 
 import numpy as np
 import pandas as pd
@@ -145,3 +146,8 @@ def test_table_names_value_threshold_margin_and_result():
     assert lines[0].split() == ["converter", "check", "quantity", "value", "threshold", "margin",
                                 "result"]
     assert lines[1].split() == ["vsc1", "K", "k_factor", "2", ">=", "2.5", "-0.5", "FAIL"]
+
+
+def test_the_schema_offers_exactly_the_computed_quantities():
+    offered = typing.get_args(ComplianceCheck.model_fields["quantity"].annotation)
+    assert offered == compliance.QUANTITIES
