@@ -5,7 +5,9 @@ yields records as they finish, including cases submitted during the iteration). 
 record is a plain dict (`harness.campaign.worker.execute`): it never raises for a failed run.
 A worker process that dies while running a case (an FMU that segfaults) is replaced by its
 nanny; the scheduler gives that case one more try (`allowed-failures = 1`) and then the record
-says the worker died. Each finished record is appended to `DIR/cases.jsonl` at once.
+says the worker died. With a case timeout, a watchdog cancels a case that has not returned
+10 s after it (hung inside an FMU call) and restarts its worker. Each finished record is
+appended to `DIR/cases.jsonl` at once.
 
 Why Dask: the same code runs the cases on this machine's cores and on a cluster (a scheduler
 address, dask-jobqueue on Slurm/PBS) without change; its nanny restarts a worker that an FMU
@@ -17,10 +19,13 @@ for what is here a queue of independent, small tasks.
 """
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import json
 import logging
 import os
+import threading
+import time
 import warnings
 from pathlib import Path
 from typing import Iterable, Iterator
@@ -32,6 +37,11 @@ from harness.campaign.worker import execute, warm_up
 from harness.errors import UserError
 
 RECORDS = "cases.jsonl"
+#: s beyond case_timeout after which a case that has not returned (an FMU hung inside one call,
+#: where the cooperative timeout cannot see it) is cancelled and its worker restarted
+HARD_TIMEOUT_GRACE = 10.0
+#: s between two looks of the watchdog at the tasks being processed
+WATCH_PERIOD = 1.0
 CASES_FOLDER = "cases"
 #: a worker runs one case at a time: one thread, and the scheduler sends it no second task while
 #: one runs (otherwise a queued case would share the blame when a crashing case kills the worker)
@@ -70,7 +80,11 @@ class CampaignRunner:
         self._stack = contextlib.ExitStack()
         self._pending = None
         self._cases: dict[str, Case] = {}
+        self._futures: dict = {}
         self._counter = 0
+        self._hung: dict[str, str] = {}          # task key -> why it was stopped
+        self._stop = threading.Event()
+        self._watchdog = None
 
     # -- cluster ---------------------------------------------------------------------------
     def __enter__(self) -> "CampaignRunner":
@@ -89,24 +103,55 @@ class CampaignRunner:
                                                  silence_logs=logging.CRITICAL,
                                                  worker_dashboard_address=None)
                 self.client = Client(self._cluster)
-        except (OSError, TimeoutError) as exc:
+        except (OSError, TimeoutError, RuntimeError) as exc:
             self.close()
             where = f"scheduler {self.scheduler}" if self.scheduler else "a local cluster"
             raise ClusterError(f"cannot start or reach {where}: {exc}") from None
         self.client.register_plugin(_WarmUp())
         self.out.mkdir(parents=True, exist_ok=True)
+        if self.case_timeout is not None:
+            self._watchdog = threading.Thread(target=self._watch, name="case-watchdog", daemon=True)
+            self._watchdog.start()
         return self
 
     def __exit__(self, *exc) -> None:
         self.close()
 
     def close(self) -> None:
+        self._stop.set()
+        if self._watchdog is not None:
+            self._watchdog.join(timeout=5 * WATCH_PERIOD)
+            self._watchdog = None
         for thing in (self.client, self._cluster):
             if thing is not None:
                 with contextlib.suppress(Exception):
                     thing.close()
         self.client = self._cluster = None
         self._stack.close()
+
+    def _watch(self) -> None:
+        """Cancel a case that is still processing HARD_TIMEOUT_GRACE after its timeout and
+        restart the worker it holds (the worker thread cannot be stopped from outside)."""
+        seen: dict[str, float] = {}
+        limit = self.case_timeout + HARD_TIMEOUT_GRACE
+        while not self._stop.wait(WATCH_PERIOD):
+            try:
+                processing = self.client.processing()
+            except Exception:                    # closing, or the scheduler went away
+                return
+            now = time.monotonic()
+            running = {key: worker for worker, keys in processing.items() for key in keys}
+            seen = {k: seen.get(k, now) for k in running}
+            for key, worker in running.items():
+                if now - seen[key] > limit and key in self._cases and key not in self._hung:
+                    self._hung[key] = (f"timed out: no result {limit:g} s after the start "
+                                       f"(case_timeout {self.case_timeout:g} s + "
+                                       f"{HARD_TIMEOUT_GRACE:g} s; hung inside an FMU call?); "
+                                       "its worker was restarted")
+                    with contextlib.suppress(Exception):
+                        self._futures[key].cancel(force=True, reason=self._hung[key])
+                    with contextlib.suppress(Exception):
+                        self.client.restart_workers([worker], raise_for_error=False)
 
     # -- cases -----------------------------------------------------------------------------
     def folder(self, case: Case) -> Path:
@@ -121,6 +166,7 @@ class CampaignRunner:
                                     self.case_timeout, key=f"case-{case.id}-{self._counter}",
                                     pure=False)
         self._cases[future.key] = case
+        self._futures[future.key] = future
         if self._pending is None:
             self._pending = as_completed([future])
         else:
@@ -135,6 +181,7 @@ class CampaignRunner:
             return
         for future in self._pending:
             case = self._cases.pop(future.key)
+            self._futures.pop(future.key, None)
             record = self.record(case, future)
             future.release()
             self.store(case, record)
@@ -143,17 +190,28 @@ class CampaignRunner:
 
     def record(self, case: Case, future) -> dict:
         """The finished future's record; a lost worker or a cancelled task becomes a failed one."""
-        from distributed import KilledWorker
-
         try:
             return future.result()
-        except KilledWorker as exc:
+        except (Exception, asyncio.CancelledError) as exc:   # the latter is a BaseException
+            if future.key not in self._hung:
+                return self._failed(case, exc)
+            reason = self._hung.pop(future.key)
+        return self._record(case, reason)
+
+    def _failed(self, case: Case, exc: Exception) -> dict:
+        from distributed import KilledWorker
+
+        if isinstance(exc, KilledWorker):
             last = getattr(getattr(exc, "last_worker", None), "address", None)
             reason = ("worker lost: the worker process died while running this case, and again "
                       "on its one retry (an FMU that crashes the process?)"
                       + (f"; last worker {last}" if last else ""))
-        except Exception as exc:              # cancelled, scheduler gone, unpicklable result
+        else:                                  # cancelled, scheduler gone, unpicklable result
             reason = f"not run: {type(exc).__name__}: {exc}"
+        return self._record(case, reason)
+
+    @staticmethod
+    def _record(case: Case, reason: str) -> dict:
         return {"case": case.id, "status": "failed", "error": reason, "sim_s": None,
                 "run_s": None,
                 "converters": [{"converter": c.name} for c in case.scenario.model.converters]}

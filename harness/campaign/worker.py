@@ -35,6 +35,7 @@ def warm_up() -> None:
     import harness.analysis.verdicts  # noqa: F401
     import harness.app.run  # noqa: F401
     import harness.master.engine  # noqa: F401
+    import harness.results.figures  # noqa: F401  (run_case imports it, figures or not)
     import harness.results.summary  # noqa: F401
     import harness.results.writer  # noqa: F401
     import harness.scenario.powersystem  # noqa: F401

@@ -4,7 +4,7 @@ It is a current source in a fixed frame (angle `delta0`, the PLL does not move):
 master's steady-state initialization (`u_q` against `delta0`) and for the verdicts (`f_pll`,
 `u_q`, `delta`). Parameter `fail_mode` chooses what `fmi2DoStep` does once the time reaches
 `fail_at`: 0 nothing, 1 return fmi2Error (with a logged message), 2 write through a null
-pointer (a segfault that kills the process hosting the FMU), 3 sleep 0.2 s per step (slow).
+pointer (a segfault that kills the process hosting the FMU), 3 sleep 0.2 s per step (slow), 4 sleep an hour in one step (hung).
 """
 from __future__ import annotations
 
@@ -120,6 +120,10 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolea
         if (m->i[FAIL_MODE] == 2) {
             volatile int* nowhere = NULL;
             *nowhere = 1;                       /* the crash the worker must survive */
+        }
+        if (m->i[FAIL_MODE] == 4) {
+            struct timespec forever = {3600, 0};      /* hangs inside one call */
+            nanosleep(&forever, NULL);
         }
         if (m->i[FAIL_MODE] == 3) {
             struct timespec pause = {0, 200000000};   /* 0.2 s per step: a case that hangs */

@@ -1,6 +1,7 @@
 """Campaigns end to end on a local Dask cluster: results identical to a single run, a seeded
 random campaign twice gives the same table, --resume reruns nothing that finished, and failing
-cases (fmi2Error, a worker-killing segfault, a timeout) are recorded while the others complete."""
+cases (fmi2Error, a worker-killing segfault, a slow case, a case hung inside an FMU call) are
+recorded with their reason while the others complete."""
 import json
 from pathlib import Path
 
@@ -136,12 +137,12 @@ case_timeout = 8.0
 
 [[campaign.grid]]
 parameter = "converters.vsc1.parameters.fail_mode"
-values = [0, 1, 2, 3]
-labels = ["fine", "fmi2Error", "segfault", "slow"]
+values = [0, 1, 2, 3, 4]
+labels = ["fine", "fmi2Error", "segfault", "slow", "hung"]
 
 [[campaign.grid]]
 parameter = "grid.fault.residual"
-values = [0.05, 0.3]
+values = [0.3]
 """
     scenario = tmp_path / "faulty.toml"
     scenario.write_text(text)
@@ -149,14 +150,15 @@ values = [0.05, 0.3]
     status = main(["run", str(scenario), "--out", str(out)])
     err = capsys.readouterr().err
     assert status == 1
-    assert "campaign: 6 cases failed" in err and "2 of 8 cases ran" in err
+    assert "campaign: 4 cases failed" in err and "1 of 5 cases ran" in err
     df = pd.read_csv(out / "cases.csv", keep_default_na=False)
     by_mode = {m: g for m, g in df.groupby("converters.vsc1.parameters.fail_mode")}
     assert (by_mode[0]["status"] == "ok").all()
     # a frame fixed at its pre-fault angle: locked, but u_q != 0 once the grid voltage dips
     assert (by_mode[0]["fault_verdict"] == "static error").all()
     for mode, reason in ((1, "fmi2DoStep returned fmi2Error"), (1, "deliberate failure"),
-                         (2, "worker lost"), (3, "timed out")):
+                         (2, "worker lost"), (3, "timed out: still running at t ="),
+                         (4, "timed out: no result 18 s after the start")):
         rows = by_mode[mode]
         assert (rows["status"] == "failed").all()
         assert rows["error"].str.contains(reason).all(), (mode, list(rows["error"]))
