@@ -100,9 +100,13 @@ def test_case_equals_single_run(random_campaign, tmp_path):
 
 
 def test_seeded_campaign_twice_gives_identical_table(random_campaign, tmp_path):
+    """The second run goes to an existing scheduler (`--scheduler`) with one worker."""
+    from distributed import LocalCluster
+
     scenario, out = random_campaign
     again = tmp_path / "again"
-    assert cosim(scenario, "--out", again, "--workers", "1") == 0
+    with LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=None) as cluster:
+        assert cosim(scenario, "--out", again, "--scheduler", cluster.scheduler_address) == 0
     a = pd.read_csv(out / "cases.csv").drop(columns=TIMING)
     b = pd.read_csv(again / "cases.csv").drop(columns=TIMING)
     pd.testing.assert_frame_equal(a, b)
@@ -173,3 +177,15 @@ def test_report_and_maps(random_campaign, capsys):
     assert "## Campaign: Case A" in text and "4 cases, 4 with a record, 4 ran, 0 failed" in text
     assert "## Verdicts against the eq. 12 existence boundary" in text
     assert "(maps/random_vsc1__converters.vsc1.kp.png)" in text
+
+
+def test_progress_without_a_terminal_reports_failures(capsys):
+    from harness.campaign.command import Progress
+
+    progress = Progress(total=4, done=0, quiet=False)
+    for status in ("ok", "failed", "ok", "failed"):
+        progress(None, {"status": status})
+    progress.close()
+    lines = capsys.readouterr().err.splitlines()
+    assert lines[0].startswith("campaign: 1/4 cases, 0 failed")
+    assert lines[-1].startswith("campaign: 4/4 cases, 2 failed")
