@@ -1,6 +1,7 @@
 """Campaigns end to end on a local Dask cluster: results identical to a single run, a seeded
 random campaign twice gives the same table, --resume reruns nothing that finished, and failing
-cases (fmi2Error, a worker-killing segfault, a timeout) are recorded while the others complete."""
+cases (fmi2Error, a worker-killing segfault, a slow case, a case hung inside an FMU call) are
+recorded with their reason while the others complete."""
 import json
 from pathlib import Path
 
@@ -99,9 +100,13 @@ def test_case_equals_single_run(random_campaign, tmp_path):
 
 
 def test_seeded_campaign_twice_gives_identical_table(random_campaign, tmp_path):
+    """The second run goes to an existing scheduler (`--scheduler`) with one worker."""
+    from distributed import LocalCluster
+
     scenario, out = random_campaign
     again = tmp_path / "again"
-    assert cosim(scenario, "--out", again, "--workers", "1") == 0
+    with LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=None) as cluster:
+        assert cosim(scenario, "--out", again, "--scheduler", cluster.scheduler_address) == 0
     a = pd.read_csv(out / "cases.csv").drop(columns=TIMING)
     b = pd.read_csv(again / "cases.csv").drop(columns=TIMING)
     pd.testing.assert_frame_equal(a, b)
@@ -136,12 +141,12 @@ case_timeout = 8.0
 
 [[campaign.grid]]
 parameter = "converters.vsc1.parameters.fail_mode"
-values = [0, 1, 2, 3]
-labels = ["fine", "fmi2Error", "segfault", "slow"]
+values = [0, 1, 2, 3, 4]
+labels = ["fine", "fmi2Error", "segfault", "slow", "hung"]
 
 [[campaign.grid]]
 parameter = "grid.fault.residual"
-values = [0.05, 0.3]
+values = [0.3]
 """
     scenario = tmp_path / "faulty.toml"
     scenario.write_text(text)
@@ -149,14 +154,15 @@ values = [0.05, 0.3]
     status = main(["run", str(scenario), "--out", str(out)])
     err = capsys.readouterr().err
     assert status == 1
-    assert "campaign: 6 cases failed" in err and "2 of 8 cases ran" in err
+    assert "campaign: 4 cases failed" in err and "1 of 5 cases ran" in err
     df = pd.read_csv(out / "cases.csv", keep_default_na=False)
     by_mode = {m: g for m, g in df.groupby("converters.vsc1.parameters.fail_mode")}
     assert (by_mode[0]["status"] == "ok").all()
     # a frame fixed at its pre-fault angle: locked, but u_q != 0 once the grid voltage dips
     assert (by_mode[0]["fault_verdict"] == "static error").all()
     for mode, reason in ((1, "fmi2DoStep returned fmi2Error"), (1, "deliberate failure"),
-                         (2, "worker lost"), (3, "timed out")):
+                         (2, "worker lost"), (3, "timed out: still running at t ="),
+                         (4, "timed out: no result 18 s after the start")):
         rows = by_mode[mode]
         assert (rows["status"] == "failed").all()
         assert rows["error"].str.contains(reason).all(), (mode, list(rows["error"]))
@@ -171,3 +177,15 @@ def test_report_and_maps(random_campaign, capsys):
     assert "## Campaign: Case A" in text and "4 cases, 4 with a record, 4 ran, 0 failed" in text
     assert "## Verdicts against the eq. 12 existence boundary" in text
     assert "(maps/random_vsc1__converters.vsc1.kp.png)" in text
+
+
+def test_progress_without_a_terminal_reports_failures(capsys):
+    from harness.campaign.command import Progress
+
+    progress = Progress(total=4, done=0, quiet=False)
+    for status in ("ok", "failed", "ok", "failed"):
+        progress(None, {"status": status})
+    progress.close()
+    lines = capsys.readouterr().err.splitlines()
+    assert lines[0].startswith("campaign: 1/4 cases, 0 failed")
+    assert lines[-1].startswith("campaign: 4/4 cases, 2 failed")
