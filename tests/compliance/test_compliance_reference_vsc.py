@@ -40,8 +40,14 @@ def test_slow_current_control_fails_the_rise_time(tmp_path):
     assert row["margin"] == pytest.approx(0.03 - row["value"])
 
 
-def test_default_current_control_passes(tmp_path):
+def test_default_current_control_passes_and_the_report_shows_it(tmp_path):
     row = rise(tmp_path, None)
     tc = 0.24e-3                                  # VSC.mo default
     assert row["pass"]
     assert tc * math.log(10) <= row["value"] <= tc * math.log(10) + SLACK
+    report = tmp_path / "report.md"
+    assert main(["report", str(tmp_path / "out"), "-o", str(report)]) == 0
+    text = report.read_text()
+    assert "### Compliance" in text
+    assert (f"| vsc1 | rise | iq_rise_time_s | {row['value']:.4g} | <= 0.03 | "
+            f"{row['margin']:.4g} | PASS |") in text
