@@ -42,8 +42,20 @@ class Mismatch:
 
 
 def run_scenario(scenario: Path, out: Path, overrides: tuple[str, ...] = ()) -> None:
-    """Run one scenario through the CLI, quietly, into `out` (`overrides` as for `--set`)."""
+    """Run one scenario through the CLI, quietly, into `out` (`overrides` as for `--set`).
+
+    A campaign's baseline is its base case (the scenario without `[campaign]`): rerunning every
+    case on each check would cost minutes; the campaign machinery has its own tests."""
     from harness.cli import main
+    from harness.scenario.load import load
+
+    loaded = load(scenario, overrides)
+    if loaded.model.campaign is not None:
+        from harness.app.run import run_case
+        from harness.campaign.definition import scenario_case
+        run_case(scenario_case(loaded, {}).scenario, out, quiet=True, say=lambda *a: None,
+                 figures=False)
+        return
 
     argv = ["run", str(scenario), "--out", str(out), "--quiet"]
     for override in overrides:

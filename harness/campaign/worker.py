@@ -86,13 +86,31 @@ def execute(case, folder: str, keep: str = "summary", timeout: float | None = No
         if keep == "none":
             shutil.rmtree(out, ignore_errors=True)
         elif keep == "summary":
-            for name in ("results.csv", "results.parquet"):
-                (out / name).unlink(missing_ok=True)
+            _drop_results(out)
     if not record["converters"]:
         record["converters"] = [{"converter": c.name} for c in case.scenario.model.converters] \
             or [{"converter": ""}]
     record["run_s"] = time.perf_counter() - t0
     return record
+
+
+def _drop_results(out: Path) -> None:
+    """keep = "summary": remove the results files and their entries in summary.json."""
+    import json
+
+    from harness.results.summary import SUMMARY
+    from harness.results.writer import CSV, PARQUET
+
+    for name in (CSV, PARQUET):
+        (out / name).unlink(missing_ok=True)
+    path = out / SUMMARY
+    try:
+        summary = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return
+    if "files" in summary:
+        summary["files"] = [f for f in summary["files"] if f not in (CSV, PARQUET)]
+        path.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
 
 
 def _reason(exc: Exception) -> str:
