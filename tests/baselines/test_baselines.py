@@ -1,5 +1,4 @@
 """Every scenario rerun on the committed FMUs matches its golden baseline (tolerances: harness.baseline)."""
-import tomllib
 from pathlib import Path
 
 import pytest
@@ -7,15 +6,7 @@ import pytest
 from harness import baseline
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def _is_campaign(path: Path) -> bool:
-    # a [campaign] is many scenarios: no trajectory of its own; its cases and tables are
-    # checked by tests/campaign and tests/critical
-    return "campaign" in tomllib.loads(path.read_text(encoding="utf-8"))
-
-
-SCENARIOS = sorted(p for p in (ROOT / "scenarios").glob("*.toml") if not _is_campaign(p))
+SCENARIOS = sorted((ROOT / "scenarios").glob("*.toml"))
 
 
 def test_every_scenario_has_a_baseline():
