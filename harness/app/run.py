@@ -2,7 +2,8 @@
 
 Writes `results.csv` (streamed while running) and `results.parquet`, `summary.json` and figures
 into `--out` (default `results/<scenario-stem>/`). A `[sweep]` runs one case per value into
-sub-folders and draws an overlay of all runs.
+sub-folders and draws an overlay of all runs; a `[campaign]` runs its cases on Dask
+(`harness.campaign`, `--workers`, `--scheduler`, `--resume`).
 
 Exit status: 0 done; 2 bad input or an FMU error (fmi2Error/fmi2Fatal); 3 the process of an
 isolated FMU crashed (a signal) or exited; 4 a timeout (`step_timeout`, `run_timeout`).
@@ -14,6 +15,7 @@ import re
 import sys
 import time
 from pathlib import Path
+from typing import Callable
 
 from harness.errors import UserError
 from harness.scenario.load import (LoadedScenario, ScenarioError, apply_overrides, load, validate,
@@ -44,6 +46,14 @@ def add_arguments(parser) -> None:
                         help="run FMUs in their own processes ('process'), all in this one "
                              "('none'), or as each component says ('auto'); sets "
                              "simulation.isolation")
+    campaign = parser.add_argument_group("campaigns (a scenario with [campaign])")
+    campaign.add_argument("--workers", type=int, default=None, metavar="N",
+                          help="worker processes of the local Dask cluster (default: [campaign] "
+                               "workers, else the machine's cores)")
+    campaign.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                          help="run on an existing Dask scheduler (e.g. tcp://host:8786)")
+    campaign.add_argument("--resume", action="store_true",
+                          help="skip the cases already complete in the output folder")
 
 
 def run(args) -> int:
@@ -61,6 +71,15 @@ def run(args) -> int:
             run_ssp(args.scenario, out, overrides, quiet=args.quiet, say=say)
             return 0
         loaded = load(args.scenario, overrides)
+        if loaded.model.campaign is None and (args.workers or args.scheduler or args.resume):
+            raise UserError(f"{args.scenario}: --workers, --scheduler and --resume are for "
+                            "scenarios with a [campaign] table")
+        if args.workers is not None and args.workers < 1:
+            raise UserError(f"--workers {args.workers}: expected at least 1")
+        if loaded.model.campaign is not None:
+            from harness.campaign.command import run_campaign
+            return run_campaign(loaded, out, workers=args.workers, scheduler=args.scheduler,
+                                resume=args.resume, quiet=args.quiet, say=say)
         if loaded.model.sweep is not None:
             run_sweep(loaded, out, quiet=args.quiet, say=say)
         else:
@@ -103,12 +122,17 @@ def _progress(options, label: str, quiet: bool):
 
 
 def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=print,
-             label: str | None = None) -> dict:
-    """Compile, check, run, write results, figures and the summary of one case."""
+             label: str | None = None, figures: bool = True, parquet: bool = True,
+             watch: Callable[[float], None] | None = None) -> dict:
+    """Compile, check, run, write results, figures and the summary of one case.
+
+    A campaign runs its cases through here too: `figures` and `parquet` off for the cases that
+    keep no figures; `watch(t)` is called with the simulation time about 200 times over the run
+    and may raise a `UserError` to stop it (a case timeout)."""
+    from harness.app.precheck import precheck
+    from harness.scenario.compliance import checks as compliance_checks
     from harness.scenario.powersystem import compile_scenario
     from harness.scenario.verify import check_system
-
-    from harness.app.precheck import precheck
 
     t0 = time.perf_counter()
     compiled = check_system(loaded, compile_scenario(loaded))
@@ -116,21 +140,27 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
     sc = loaded.model
     return run_compiled(compiled, out, source=loaded.path, title=sc.scenario.name or loaded.path.stem,
                         description=sc.scenario.description, quiet=quiet, say=say, label=label,
-                        started=t0, timings={"precheck_s": precheck_s})
+                        started=t0, timings={"precheck_s": precheck_s}, figures=figures,
+                        parquet=parquet, watch=watch, compliance_checks=compliance_checks(loaded),
+                        ratings={c.name: c.rating for c in sc.converters})
 
 
 def run_compiled(compiled, out: Path, *, source: Path, title: str, description: str = "",
                  quiet: bool = False, say=print, label: str | None = None,
-                 started: float | None = None, timings: dict[str, float] | None = None) -> dict:
+                 started: float | None = None, timings: dict[str, float] | None = None,
+                 figures: bool = True, parquet: bool = True,
+                 watch: Callable[[float], None] | None = None,
+                 compliance_checks=(), ratings: dict[str, float] | None = None) -> dict:
     """Run a compiled system (from a scenario or an SSP); write results, figures and the summary.
 
-    `started`: when compiling began (perf_counter), `timings`: what it took so far, by name."""
+    `started`: when compiling began (perf_counter), `timings`: what it took so far, by name;
+    `compliance_checks` with the converters' `ratings` (MW): the grid-code checks to judge."""
     import pandas as pd
 
+    from harness.analysis import compliance
     from harness.analysis.verdicts import assess, describe
-    from harness.app.precheck import precheck
     from harness.master.engine import Master
-    from harness.results.figures import figures
+    from harness.results.figures import figures as draw_figures
     from harness.results.summary import write_summary
     from harness.results.writer import CSV, CsvRecorder
 
@@ -156,8 +186,10 @@ def run_compiled(compiled, out: Path, *, source: Path, title: str, description: 
         raise RunError(f"{source}: cannot write the results into {out}: "
                        f"{exc.strerror or exc}" + (f" ({exc.filename})" if exc.filename else "")
                        ) from None
-    recorder = CsvRecorder(out)
+    recorder = CsvRecorder(out, parquet=parquet)
     progress = _progress(options, label or title, quiet)
+    if watch is not None:
+        progress = _chain(progress, watch)
     base = dict(scenario=source, name=title, description=description,
                 options=options, instances={
                     c.name: {"fmu": c.fmu, "parameters": c.parameters}
@@ -195,10 +227,14 @@ def run_compiled(compiled, out: Path, *, source: Path, title: str, description: 
     fault = None
     if compiled.power is not None and compiled.power.grid.fault is not None:
         fault = (compiled.power.grid.fault.start, compiled.power.grid.fault.clear)
-    files = figures(df, compiled.converters, out / "figures", title, fault)
+    files = draw_figures(df, compiled.converters, out / "figures", title, fault) if figures else []
     verdict = ({} if compiled.power is None else
                assess(df, compiled.power, list(compiled.converters),
                       step=options.step))
+    judged = {}
+    if compliance_checks and compiled.power is not None:
+        judged = compliance.evaluate(df, compiled.power, list(compiled.converters),
+                                     compliance_checks, ratings or {})
     timings["post_s"] = time.perf_counter() - t2
     timings["total_s"] = time.perf_counter() - t0
     summary = dict(status="ok", **base, timings=timings, rows=recorder.rows,
@@ -206,11 +242,33 @@ def run_compiled(compiled, out: Path, *, source: Path, title: str, description: 
                    final_values=recorder.final_values, verdicts=verdict,
                    files=[p.relative_to(out) for p in [recorder.path, recorder.parquet_path, *files]
                           if p is not None], notes=[*compiled.notes, *master.notes])
+    if judged:
+        summary["compliance"] = judged
     write_summary(out, **summary)
     say(f"{label or title}: {recorder.rows} rows, {timings['run_s']:.2f} s; results in {out}")
     for line in describe(verdict):
         say(f"  {line}")
+    if judged:
+        say("  compliance:")
+        for line in compliance.table(judged):
+            say(f"    {line}")
     return {"df": df, "compiled": compiled, "summary": summary, "fault": fault}
+
+
+class _chain:
+    """Progress callback that also calls `watch`; `close()` closes the bar if there is one."""
+
+    def __init__(self, bar, watch):
+        self.bar, self.watch = bar, watch
+
+    def __call__(self, t: float) -> None:
+        if self.bar is not None:
+            self.bar(t)
+        self.watch(t)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 def _rows_on_disk(recorder) -> int:

@@ -57,12 +57,30 @@ class Grid(_Table):
     fmu: str | None = None                       # default: the reference fmus/Grid.fmu
     node: str = "GCP"                            # name of the grid-connection point
     voltage: Positive = 1.0                      # p.u., pre-fault magnitude of E
-    r_pu: float
-    x_pu: float
+    r_pu: float | None = None
+    x_pu: float | None = None
+    #: alternative to r_pu/x_pu: short-circuit ratio and X/R at the grid-connection point, on
+    #: s_mva (default: the total converter rating)
+    scr: Positive | None = None
+    x_r: NonNegative | None = None
     s_mva: Positive | None = None                # base of r_pu/x_pu (default: system base)
     freq_offset_hz: float = 0.0
     fault: Fault | None = None
     parameters: dict[str, ParameterValue] = {}
+
+    @model_validator(mode="after")
+    def _strength(self) -> "Grid":
+        pu = (self.r_pu is not None, self.x_pu is not None)
+        sc = (self.scr is not None, self.x_r is not None)
+        if any(pu) and any(sc):
+            raise ValueError("give the grid impedance as r_pu and x_pu, or as scr and x_r, not both")
+        if not any(pu) and not any(sc):
+            raise ValueError("give the grid impedance: r_pu and x_pu, or scr and x_r")
+        for keys, given in ((("r_pu", "x_pu"), pu), (("scr", "x_r"), sc)):
+            if any(given) and not all(given):
+                absent = keys[given.index(False)]
+                raise ValueError(f"missing key grid.{absent} (give both {keys[0]} and {keys[1]})")
+        return self
 
 
 class Node(_Table):
@@ -275,6 +293,145 @@ class Sweep(_Table):
         return self
 
 
+class ComplianceCheck(_Table):
+    """One grid-code check: a quantity per converter against `min` and/or `max` (the quantities
+    of `harness.analysis.compliance.QUANTITIES`, repeated so the schema imports no analysis)."""
+    quantity: Literal["iq_rise_time_s", "iq_settling_time_s", "k_factor", "p_recovery_time_s",
+                      "time_to_first_slip_s"]
+    name: str | None = None
+    min: float | None = None
+    max: float | None = None
+    window: Annotated[list[float], Field(min_length=2, max_length=2)] | None = None   # [t0, t1] s
+
+    @model_validator(mode="after")
+    def _thresholds(self) -> "ComplianceCheck":
+        if self.min is None and self.max is None:
+            raise ValueError("a compliance check needs min and/or max")
+        if self.min is not None and self.max is not None and self.min > self.max:
+            raise ValueError(f"min ({self.min}) is above max ({self.max})")
+        if self.window is not None and self.window[1] <= self.window[0]:
+            raise ValueError(f"window end ({self.window[1]} s) must be after its start "
+                             f"({self.window[0]} s)")
+        return self
+
+
+class ComplianceProfile(_Table):
+    """A compliance profile file: `[profile]` (name, note) and `[[compliance]]` checks."""
+    profile: Meta = Meta()
+    compliance: list[ComplianceCheck] = Field(min_length=1)
+
+
+Distribution = Literal["uniform", "normal", "choice"]
+
+
+class CampaignAxis(_Table):
+    """A grid axis: every value is combined with every value of the other axes."""
+    parameter: str                               # dotted key path, as for --set
+    values: list[Union[bool, int, float, str]] = Field(min_length=1)
+    labels: list[str] | None = None
+
+    @model_validator(mode="after")
+    def _labels(self) -> "CampaignAxis":
+        if self.labels is not None and len(self.labels) != len(self.values):
+            raise ValueError(f"{len(self.labels)} labels for {len(self.values)} values")
+        return self
+
+
+class CampaignRandom(_Table):
+    """A sampled parameter; `samples` draws, combined with every grid point."""
+    parameter: str
+    distribution: Distribution
+    samples: Annotated[int, Field(gt=0)]
+    seed: int = 0
+    low: float | None = None                     # uniform: required; normal: optional clip
+    high: float | None = None
+    mean: float | None = None                    # normal
+    std: NonNegative | None = None               # normal
+    values: list[Union[bool, int, float, str]] | None = None   # choice
+
+    @model_validator(mode="after")
+    def _parameters(self) -> "CampaignRandom":
+        need = {"uniform": ("low", "high"), "normal": ("mean", "std"), "choice": ("values",)}
+        allowed = {"uniform": {"low", "high"}, "normal": {"mean", "std", "low", "high"},
+                   "choice": {"values"}}[self.distribution]
+        missing = [k for k in need[self.distribution] if getattr(self, k) is None]
+        if missing:
+            raise ValueError(f"distribution {self.distribution!r} needs {' and '.join(missing)}")
+        extra = [k for k in ("low", "high", "mean", "std", "values")
+                 if getattr(self, k) is not None and k not in allowed]
+        if extra:
+            raise ValueError(f"distribution {self.distribution!r} takes "
+                             f"{', '.join(sorted(allowed))}; not {', '.join(extra)}")
+        if self.low is not None and self.high is not None and self.high < self.low:
+            raise ValueError(f"high ({self.high}) is below low ({self.low})")
+        if self.values is not None and not self.values:
+            raise ValueError("choice needs at least one value")
+        return self
+
+
+CriterionValue = Union[bool, int, float, str]
+
+
+class CampaignSearch(_Table):
+    """A critical value by bisection over `parameter` in [low, high] for every grid point
+    (harness.campaign.search; scenarios/README.md: how it combines with the grid)."""
+    parameter: str                               # dotted key path, as for --set
+    low: float
+    high: float
+    tolerance: Positive                          # width of the final bracket, in the parameter's unit
+    stable_when: dict[str, Union[CriterionValue, list[CriterionValue]]] = Field(min_length=1)
+    per: Literal["converter", "worst"] = "converter"
+    scan: Annotated[int, Field(ge=0)] = 3        # interior points of the first batch
+    set: dict[str, Union[CriterionValue, list[CriterionValue]]] = {}   # fixed overrides
+    name: str | None = None
+
+    @model_validator(mode="after")
+    def _range(self) -> "CampaignSearch":
+        if not self.high > self.low:
+            raise ValueError(f"high ({self.high}) must be above low ({self.low})")
+        if self.tolerance >= self.high - self.low:
+            raise ValueError(f"tolerance ({self.tolerance}) must be below high - low "
+                             f"({self.high - self.low:g})")
+        if self.parameter in self.set:
+            raise ValueError(f"set fixes the searched parameter {self.parameter!r}")
+        return self
+
+
+class Campaign(_Table):
+    workers: Annotated[int, Field(gt=0)] | None = None   # default: the machine's cores
+    case_timeout: Positive | None = None         # s per case
+    keep: Literal["none", "summary", "all"] = "summary"
+    map: Annotated[list[str], Field(min_length=2, max_length=2)] | None = None
+    map_random: str | None = None                # parameter the loss probability is drawn against
+    grid: list[CampaignAxis] = []
+    random: list[CampaignRandom] = []
+    search: list[CampaignSearch] = []
+
+    @model_validator(mode="after")
+    def _axes(self) -> "Campaign":
+        if not self.grid and not self.random and not self.search:
+            raise ValueError("a campaign needs at least one [[campaign.grid]] axis or "
+                             "[[campaign.random]] parameter, or a [[campaign.search]]")
+        names = [a.parameter for a in self.grid] + [r.parameter for r in self.random]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"parameter given twice in the campaign: {', '.join(dup)}")
+        counts = sorted({r.samples for r in self.random})
+        if len(counts) > 1:
+            raise ValueError("every [[campaign.random]] parameter needs the same samples "
+                             f"(sample i draws all of them); got {counts}")
+        if self.map is not None:
+            grid = [a.parameter for a in self.grid]
+            bad = [m for m in self.map if m not in grid]
+            if bad or self.map[0] == self.map[1]:
+                raise ValueError(f"map = {self.map}: needs two different grid axes; "
+                                 f"grid axes are {', '.join(grid) or 'none'}")
+        if self.map_random is not None and self.map_random not in names:
+            raise ValueError(f"map_random = {self.map_random!r} is not a campaign parameter; "
+                             f"they are {', '.join(names)}")
+        return self
+
+
 class Scenario(_Table):
     scenario: Meta = Meta()
     system: SystemBase | None = None
@@ -288,9 +445,25 @@ class Scenario(_Table):
     events: list[EventSpec] = []
     simulation: Simulation
     sweep: Sweep | None = None
+    campaign: Campaign | None = None
+    #: `[[compliance]]` checks; `compliance = "FILE.toml"` (a profile file, relative to the
+    #: scenario) is moved to `compliance_file` before validation, so that a bad entry gets one
+    #: message instead of one per member of a union
+    compliance: list[ComplianceCheck] | None = None
+    compliance_file: str | None = Field(default=None, exclude=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _compliance_file(cls, data):
+        if isinstance(data, dict) and isinstance(data.get("compliance"), str):
+            data = dict(data)
+            data["compliance_file"] = data.pop("compliance")
+        return data
 
     @model_validator(mode="after")
     def _sections(self) -> "Scenario":
+        if self.sweep is not None and self.campaign is not None:
+            raise ValueError("give [sweep] or [campaign], not both (a sweep is a one-axis campaign)")
         power = self.grid is not None or bool(self.converters) or bool(self.branches)
         if power:
             missing = [k for k, v in (("system", self.system), ("grid", self.grid)) if v is None]
