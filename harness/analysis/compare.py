@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 from harness.errors import UserError
-from harness.results.summary import SUMMARY
+from harness.results.summary import SUMMARY, read_summary
 from harness.results.writer import CSV
 
 #: compared variables; angles are compared modulo 2 pi
@@ -86,8 +86,7 @@ def convergence_orders(errors: Sequence[float], steps: Sequence[float]) -> list[
 
 
 def _summary(folder: Path) -> dict:
-    from harness.analysis.report import _read_summary
-    s = _read_summary(folder)
+    s = read_summary(folder)
     if not s:
         raise CompareError(f"{folder}: no {SUMMARY} (expected a folder written by `cosim run`)")
     return s

@@ -26,7 +26,8 @@ from scipy.integrate import solve_ivp
 
 from harness.errors import UserError
 from harness.powersystem import ConverterData, PowerSystem
-from harness.analysis import network
+from harness.powersystem.operating import fault_zg, steady_state_angles
+from harness.powersystem.tree import z_matrix
 
 #: solve_ivp tolerances: the states are angles (rad), PI integrator values (rad/s) and currents
 #: (p.u.) of order 1..100; 1e-10 relative keeps the integration error some orders of magnitude
@@ -211,8 +212,8 @@ class ReferenceModel:
             raise ReferenceError(f"converters sample at different Ts {sorted(ts)}; the reference "
                                  "needs one common sample time")
         self.ts = ts.pop()
-        self.z_normal = network.z_matrix(system)
-        self.z_fault = network.z_matrix(system, network.fault_zg(system))
+        self.z_normal = z_matrix(system)
+        self.z_fault = z_matrix(system, fault_zg(system))
         self.nc = len(self.names)
         self.initial_angles = initial_angles
 
@@ -277,7 +278,7 @@ class ReferenceModel:
         if self.initial_angles is not None:
             delta = np.asarray(self.initial_angles, dtype=float)
         else:
-            delta = np.array(network.steady_state_angles(self.system, list(i0)))
+            delta = np.array(steady_state_angles(self.system, list(i0)))
         x = np.array([p.x0 for p in self.params])
         for k, c in enumerate(self.system.converters):
             if "delta0" in self.given[k]:

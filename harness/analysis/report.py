@@ -7,13 +7,12 @@ per case) gets its overlay figures and one section per case.
 """
 from __future__ import annotations
 
-import json
 import math
 import os
 from pathlib import Path
 
 from harness.errors import UserError
-from harness.results.summary import SUMMARY
+from harness.results.summary import SUMMARY, read_summary
 from harness.results.writer import CSV
 
 
@@ -32,16 +31,6 @@ WINDOW_TITLES = {"fault": "fault", "post_fault": "after clearance", "run": "run"
 
 class ReportError(UserError):
     """A results folder is missing or unreadable."""
-
-
-def _read_summary(folder: Path) -> dict:
-    path = folder / SUMMARY
-    if not path.exists():
-        return {}
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ReportError(f"{path}:{exc.lineno}: not valid JSON ({exc.msg})") from None
 
 
 def paper_row(a_theory: float | None) -> tuple[str, float, float, float] | None:
@@ -168,7 +157,7 @@ def _options_line(summary: dict) -> str:
 
 
 def run_section(folder: Path, report_dir: Path, level: int = 2, title: str | None = None) -> list[str]:
-    summary = _read_summary(folder)
+    summary = read_summary(folder)
     if not summary and not (folder / CSV).exists():
         raise ReportError(f"{folder}: not a results folder (expected {SUMMARY} and {CSV}, "
                           "as written by `cosim run`)")

@@ -24,7 +24,7 @@ import pandas as pd
 
 from harness.errors import UserError
 from harness.powersystem import PowerSystem
-from harness.analysis import network
+from harness.powersystem.operating import offset_terms
 
 SYNCHRONIZED = "synchronized"
 LOSS_OF_SYNCHRONISM = "loss of synchronism"
@@ -184,7 +184,7 @@ def assess(results: pd.DataFrame, system: PowerSystem, converters: list[str],
     f_grid = system.f_nom + system.grid.freq_offset_hz
     a_theory = None
     if system.grid.fault is not None:
-        a_theory = network.offset_terms(system, "fault")
+        a_theory = offset_terms(system, "fault")
     out: dict = {}
     for name in converters:
         if name not in by_name:

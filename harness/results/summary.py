@@ -6,7 +6,13 @@ import json
 import math
 from pathlib import Path
 
+from harness.errors import UserError
+
 SUMMARY = "summary.json"
+
+
+class SummaryError(UserError):
+    """A `summary.json` that is not valid JSON."""
 
 
 def _plain(x):
@@ -31,3 +37,14 @@ def write_summary(folder: Path, **content) -> Path:
     path = Path(folder) / SUMMARY
     path.write_text(json.dumps(_plain(content), indent=2, sort_keys=False) + "\n", encoding="utf-8")
     return path
+
+
+def read_summary(folder: Path) -> dict:
+    """The `summary.json` of a results folder; {} when there is none."""
+    path = Path(folder) / SUMMARY
+    if not path.exists():
+        return {}
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise SummaryError(f"{path}:{exc.lineno}: not valid JSON ({exc.msg})") from None

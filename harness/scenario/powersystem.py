@@ -1,37 +1,29 @@
 """The power-system front end: a validated scenario -> `PowerSystem` (p.u. data) + `System` (FMUs).
 
-Per-unit conversion (DESIGN section 2), all onto the system base S_base:
-- ohmic impedance at a voltage level V (kV): z = Z_ohm / (V^2 / S_base);
-- a line: Z_ohm = length_km * (r + j x) ohm/km;
-- p.u. on an own base S_own (transformers, grid): z = z_own * S_base / S_own;
-- converter currents given on the converter rating S_r: i = i_own * S_r / S_base.
-
-The bus tree of the scenario is mapped onto the CollectorNetwork(N) model, whose node k hosts
-converter k: a bus with converters becomes the node of its first converter (further converters on
-that bus hang from it through zero impedance); a bus without converters and one onward branch is
-merged into that branch (series impedance); one whose onward branch leads to a leaf bus with a
-single converter hosts that converter through branch + transformer impedance.
+Per-unit conversion is `harness.powersystem.perunit`; the bus tree (junction buses, several
+converters per bus, `[[feeders]]`) is `harness.scenario.topology`. The collector network FMU
+takes the tree as it is: `Rb[m]`, `Xb[m]` for the branch into bus m, `Rt[k]`, `Xt[k]` from its
+bus to converter k (`fmus/README.md`), its structure (`bus_parent`, `conv_bus`) fixed at export.
 """
 from __future__ import annotations
 
 import math
 import re
-from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from harness.errors import UserError
 from harness.master.system import Component, Connection, Event, Options, PortMap, System
-from harness.powersystem import ConverterData, Fault, GridData, PowerSystem
+from harness.powersystem import ConverterData, Fault, GridData, PowerSystem, perunit
+from harness.powersystem.operating import steady_state_angles
 from harness.scenario import reference as ref
-from harness.scenario.load import LoadedScenario, _suggest, where
-from harness.scenario.schema import SYNC_METHODS, Converter, Impedance, Scenario
+from harness.scenario.load import LoadedScenario, where
+from harness.scenario.schema import SYNC_METHODS, Converter, Scenario
+from harness.scenario.topology import TopologyError, bus_tree, expand_feeders, impedance_pu
 
 RESERVED = ("grid", "network")
 
-
-class TopologyError(UserError):
-    """The buses, branches and converters do not form a radial tree the network model can take."""
+__all__ = ["Compiled", "TopologyError", "compile_scenario", "impedance_pu", "power_system"]
 
 
 @dataclass(frozen=True)
@@ -39,199 +31,62 @@ class Compiled:
     """What `cosim run` needs from a scenario."""
     system: System
     power: PowerSystem | None
-    converters: tuple[str, ...] = ()             # converter instance names, network node order
+    converters: tuple[str, ...] = ()             # converter instance names, network order
     network_fmu: Path | None = None
     #: instance -> parameters set only where the FMU has them (f_nom, x0 of a vendor converter)
     optional: dict[str, frozenset[str]] = field(default_factory=dict)
     notes: tuple[str, ...] = field(default_factory=tuple)
 
 
-# ---------------------------------------------------------------------------------------------
-# per-unit conversion
-
-def impedance_pu(z: Impedance, s_base_mva: float, kv: float | None, where: str) -> complex:
-    if z.r_pu is not None:
-        own = z.s_mva or s_base_mva
-        return complex(z.r_pu, z.x_pu) * s_base_mva / own
-    kv = z.kv or kv
-    if kv is None:
-        raise TopologyError(f"{where}: an ohmic impedance needs a voltage base: give kv on the "
-                            "branch or on its nodes")
-    z_base = kv ** 2 / s_base_mva                # ohm; kV^2 / MVA
-    if z.r_ohm is not None:
-        return complex(z.r_ohm, z.x_ohm) / z_base
-    return z.length_km * complex(z.r_ohm_per_km, z.x_ohm_per_km) / z_base
-
-
 def sync_method_number(value) -> int:
     return SYNC_METHODS[value] if isinstance(value, str) else int(value)
 
 
-# ---------------------------------------------------------------------------------------------
-# topology
-
-@dataclass
-class _Bus:
-    name: str
-    kv: float | None
-    parent: str | None = None
-    z: complex = 0j                              # branch from the parent bus, p.u.
-    children: list[str] = field(default_factory=list)
-    converters: list[int] = field(default_factory=list)   # indices into scenario.converters
-
-
-def _buses(sc: Scenario) -> dict[str, _Bus]:
-    s_base = sc.system.s_base_mva
-    gcp = sc.grid.node
-    buses: dict[str, _Bus] = {gcp: _Bus(gcp, None)}
-    for i, node in enumerate(sc.nodes):
-        if node.name in buses and node.name != gcp:
-            raise TopologyError(f"nodes[{i}]: node {node.name!r} is defined twice")
-        buses[node.name] = _Bus(node.name, node.kv)
-    known = list(buses)
-    adjacency: dict[str, list[tuple[str, int]]] = {n: [] for n in buses}
-    for i, br in enumerate(sc.branches):
-        for end in (br.from_, br.to):
-            if end not in buses:
-                raise TopologyError(f"branches[{i}]: unknown node {end!r}" + _suggest(end, known)
-                                    + f"; nodes are {', '.join(known)}")
-        if br.from_ == br.to:
-            raise TopologyError(f"branches[{i}]: connects {br.from_!r} to itself")
-        adjacency[br.from_].append((br.to, i))
-        adjacency[br.to].append((br.from_, i))
-    # breadth first from the grid-connection point: directions, loops, islands
-    seen, queue, via = {gcp}, deque([gcp]), {}
-    while queue:
-        name = queue.popleft()
-        for other, i in adjacency[name]:
-            if i == via.get(name):
-                continue
-            if other in seen:
-                raise TopologyError(f"branches[{i}] ({sc.branches[i].from_} - {sc.branches[i].to}) "
-                                    "closes a loop; the collector network must be radial")
-            seen.add(other)
-            bus = buses[other]
-            bus.parent, via[other] = name, i
-            br = sc.branches[i]
-            kv = _level(br, buses[br.from_].kv, buses[br.to].kv, i)
-            bus.z = impedance_pu(br, s_base, kv, f"branches[{i}] ({br.from_} - {br.to})")
-            buses[name].children.append(other)
-            queue.append(other)
-    for k, conv in enumerate(sc.converters):
-        if conv.node not in buses:
-            raise TopologyError(f"converters[{k}] ({conv.name!r}): unknown node {conv.node!r}"
-                                + _suggest(conv.node, known))
-        if conv.node not in seen:
-            raise TopologyError(f"converters[{k}] ({conv.name!r}): node {conv.node!r} has no path "
-                                f"to the grid-connection point {gcp!r}")
-        buses[conv.node].converters.append(k)
-    return buses
-
-
-def _level(br, kv_from, kv_to, i) -> float | None:
-    if br.kv is not None or br.r_pu is not None:
-        return br.kv
-    if kv_from is not None and kv_to is not None and not math.isclose(kv_from, kv_to):
-        raise TopologyError(f"branches[{i}] ({br.from_} - {br.to}): nodes at {kv_from} kV and "
-                            f"{kv_to} kV; an ohmic branch joins one voltage level (model a "
-                            "transformer as a p.u. branch)")
-    return kv_from if kv_from is not None else kv_to
-
-
 def _transformer_pu(conv: Converter, s_base: float) -> complex:
     own = conv.transformer.s_mva or conv.rating
-    return complex(conv.transformer.r_pu, conv.transformer.x_pu) * s_base / own
-
-
-def _tree(sc: Scenario, buses: dict[str, _Bus]):
-    """Network nodes in order (parents first): (converter index, parent node, zb, zt)."""
-    s_base = sc.system.s_base_mva
-    nodes: list[tuple[int, int, complex, complex]] = []
-
-    def host(k: int, parent: int, zb: complex, extra: complex = 0j) -> int:
-        nodes.append((k, parent, zb, _transformer_pu(sc.converters[k], s_base) + extra))
-        return len(nodes)
-
-    def attach(name: str, parent: int, z_acc: complex) -> None:
-        bus = buses[name]
-        if bus.converters:
-            first = host(bus.converters[0], parent, z_acc)
-            for k in bus.converters[1:]:
-                host(k, first, 0j)
-            for child in bus.children:
-                attach(child, first, buses[child].z)
-            return
-        live = [c for c in bus.children if _has_converters(buses, c)]
-        if not live:
-            return                                # a dead end carries no current
-        if len(live) == 1:
-            attach(live[0], parent, z_acc + buses[live[0]].z)
-            return
-        leaf = next((c for c in live if not buses[c].children and len(buses[c].converters) == 1),
-                    None)
-        if leaf is None:
-            raise TopologyError(
-                f"node {name!r} has no converter and {len(live)} branches with converters leave "
-                "it; the CollectorNetwork model puts a converter at every junction. Put a "
-                "converter there, or describe the network with generic [[components]]")
-        first = host(buses[leaf].converters[0], parent, z_acc, extra=buses[leaf].z)
-        for child in live:
-            if child != leaf:
-                attach(child, first, buses[child].z)
-
-    gcp = buses[sc.grid.node]
-    for k in gcp.converters:
-        host(k, 0, 0j)
-    for child in gcp.children:
-        attach(child, 0, buses[child].z)
-    return nodes
-
-
-def _has_converters(buses, name) -> bool:
-    bus = buses[name]
-    return bool(bus.converters) or any(_has_converters(buses, c) for c in bus.children)
+    return perunit.rebase(complex(conv.transformer.r_pu, conv.transformer.x_pu), own, s_base)
 
 
 # ---------------------------------------------------------------------------------------------
 # PowerSystem
 
-def power_system(sc: Scenario) -> tuple[PowerSystem, list[int]]:
-    """The scenario's power system on the system base, and the scenario index of each converter
-    in network node order."""
+def power_system(sc: Scenario) -> tuple[PowerSystem, list[Converter]]:
+    """The scenario's power system on the system base, and the scenario converter of each
+    power-system converter (the `[[converters]]` in order, then those of the `[[feeders]]`)."""
     s_base = sc.system.s_base_mva
-    for k, conv in enumerate(sc.converters):
+    layout = expand_feeders(sc)
+    for conv, label in zip(layout.converters, layout.converter_labels):
         if conv.name in RESERVED:
-            raise TopologyError(f"converters[{k}]: the name {conv.name!r} is reserved for the "
+            raise TopologyError(f"{label}: the name {conv.name!r} is reserved for the "
                                 f"{conv.name} instance; choose another")
-    nodes = _tree(sc, _buses(sc))
+    tree = bus_tree(sc, layout)
     g = sc.grid
-    zg = complex(g.r_pu, g.x_pu) * s_base / (g.s_mva or s_base)
+    zg = perunit.rebase(complex(g.r_pu, g.x_pu), g.s_mva or s_base, s_base)
     fault = None
     if g.fault is not None:
         f = g.fault
-        zf = None if f.r_pu is None else complex(f.r_pu, f.x_pu) * s_base / (g.s_mva or s_base)
+        zf = None if f.r_pu is None else perunit.rebase(complex(f.r_pu, f.x_pu),
+                                                        g.s_mva or s_base, s_base)
         fault = Fault(f.start, f.clear, f.residual, math.radians(f.phase_jump_deg), zf)
     grid = GridData(g.voltage, zg, fault, g.freq_offset_hz)
-    converters, order = [], []
-    for node, (k, _, _, _) in enumerate(nodes, start=1):
-        conv = sc.converters[k]
+    converters = []
+    for conv in layout.converters:
         scale = conv.rating / s_base
-        params = converter_parameters(conv, s_base)
         converters.append(ConverterData(
-            conv.name, node,
+            conv.name,
             complex(conv.i_normal.d, conv.i_normal.q) * scale,
             complex(conv.i_fault.d, conv.i_fault.q) * scale,
             kp=conv.kp if conv.kp is not None else ref.VSC_DEFAULTS["kp"],
             ki=conv.ki if conv.ki is not None else ref.VSC_DEFAULTS["ki"],
             sync_method=sync_method_number(conv.sync_method if conv.sync_method is not None
                                            else ref.VSC_DEFAULTS["sync_method"]),
-            parameters=params))
-        order.append(k)
+            parameters=converter_parameters(conv, s_base)))
     power = PowerSystem(
         s_base_mva=s_base, f_nom=sc.system.f_nom, grid=grid,
-        parent=tuple(p for _, p, _, _ in nodes), zb=tuple(z for _, _, z, _ in nodes),
-        zt=tuple(z for _, _, _, z in nodes), converters=tuple(converters))
-    return power, order
+        bus_parent=tree.parent, zb=tree.zb, conv_bus=tree.conv_bus,
+        zt=tuple(_transformer_pu(c, s_base) for c in layout.converters),
+        converters=tuple(converters), bus_names=tree.names)
+    return power, list(layout.converters)
 
 
 def converter_parameters(conv: Converter, s_base: float) -> dict[str, float]:
@@ -280,10 +135,11 @@ def compile_scenario(loaded: LoadedScenario, *, network_fmu: Path | None = None,
     sc, folder = loaded.model, loaded.folder
     components: list[Component] = []
     connections: list[Connection] = []
-    power, names, notes, net_path, optional = None, (), [], None, {}
+    power, names, notes, net_path, optional, legacy = None, (), [], None, {}, {}
+    index: list[int] = []
     if sc.grid is not None:
         try:
-            power, order = power_system(sc)
+            power, convs = power_system(sc)
         except TopologyError as exc:
             raise TopologyError(f"{_locate(loaded, str(exc))}: {exc}") from None
         n = power.n
@@ -292,30 +148,31 @@ def compile_scenario(loaded: LoadedScenario, *, network_fmu: Path | None = None,
         elif sc.network.fmu is not None:
             net_path = resolve(folder, sc.network.fmu, Path())
         else:
-            from harness.scenario.network_fmu import network_fmu_for
-            net_path, note = network_fmu_for(n, export_missing=export_missing)
+            net_path, note, legacy, index = _network_fmu(power, export_missing)
             if note:
                 notes.append(note)
         components.append(Component("grid", resolve(folder, sc.grid.fmu, ref.fmu_folder() / "Grid.fmu"),
                                     grid_parameters(power, sc.grid.parameters)))
-        components.append(Component("network", net_path, network_parameters(power, sc.network.parameters)))
+        net_params = ({**legacy, **sc.network.parameters} if legacy else
+                      network_parameters(power, sc.network.parameters))
+        components.append(Component("network", net_path, net_params))
         angles = _initial_angles(power) if initial_angles else [0.0] * n
-        for node, k in enumerate(order, start=1):
-            conv = sc.converters[k]
-            comp = converter_component(conv, power.converters[node - 1], folder,
-                                       angles[node - 1], sc.system.s_base_mva)
+        index = index or list(range(1, n + 1))
+        for i, (conv, data) in enumerate(zip(convs, power.converters)):
+            k = index[i]
+            comp = converter_component(conv, data, folder, angles[i], sc.system.s_base_mva)
             # nominal frequency and the PLL integrator at rest on a grid with frequency offset
             extra = {ref.VSC["f_nom"]: sc.system.f_nom,
                      ref.VSC["x0"]: 2 * math.pi * sc.grid.freq_offset_hz}
-            extra = {conv.ports.get(k, k): v for k, v in extra.items()}
-            optional[conv.name] = frozenset(k for k in extra if k not in comp.parameters)
-            comp.parameters.update({k: v for k, v in extra.items() if k not in comp.parameters})
+            extra = {conv.ports.get(key, key): v for key, v in extra.items()}
+            optional[conv.name] = frozenset(key for key in extra if key not in comp.parameters)
+            comp.parameters.update({key: v for key, v in extra.items() if key not in comp.parameters})
             components.append(comp)
             connections += [
-                Connection(f"{conv.name}.i_re", f"network.i_re[{node}]"),
-                Connection(f"{conv.name}.i_im", f"network.i_im[{node}]"),
-                Connection(f"network.u_re[{node}]", f"{conv.name}.u_re"),
-                Connection(f"network.u_im[{node}]", f"{conv.name}.u_im"),
+                Connection(f"{conv.name}.i_re", f"network.i_re[{k}]"),
+                Connection(f"{conv.name}.i_im", f"network.i_im[{k}]"),
+                Connection(f"network.u_re[{k}]", f"{conv.name}.u_re"),
+                Connection(f"network.u_im[{k}]", f"{conv.name}.u_im"),
             ]
         connections += [
             Connection("network.i0_re", "grid.i_re"), Connection("network.i0_im", "grid.i_im"),
@@ -338,7 +195,7 @@ def compile_scenario(loaded: LoadedScenario, *, network_fmu: Path | None = None,
 
 def _locate(loaded: LoadedScenario, message: str) -> str:
     """file:line of the table a topology message starts with (`branches[1]`, `node 'J'`)."""
-    m = re.match(r"(nodes|branches|converters|components)\[(\d+)\]", message)
+    m = re.match(r"(nodes|branches|converters|components|feeders)\[(\d+)\]", message)
     if m:
         return where(loaded, m.group(1), int(m.group(2)))
     m = re.match(r"node '([^']*)'", message)
@@ -368,22 +225,85 @@ def grid_parameters(power: PowerSystem, extra: dict) -> dict:
 
 
 def network_parameters(power: PowerSystem, extra: dict) -> dict:
+    """`Rb[m]`, `Xb[m]` per bus and `Rt[k]`, `Xt[k]` per converter (the tree's structure is the
+    FMU's, fixed at export)."""
     N = ref.NETWORK
     params: dict = {}
-    for k in range(1, power.n + 1):
-        params[f"{N['parent']}[{k}]"] = power.parent[k - 1]
-        params[f"{N['rb']}[{k}]"] = power.zb[k - 1].real
-        params[f"{N['xb']}[{k}]"] = power.zb[k - 1].imag
-        params[f"{N['rt']}[{k}]"] = power.zt[k - 1].real
-        params[f"{N['xt']}[{k}]"] = power.zt[k - 1].imag
+    for m, z in enumerate(power.zb, start=1):
+        params[f"{N['rb']}[{m}]"] = z.real
+        params[f"{N['xb']}[{m}]"] = z.imag
+    for k, z in enumerate(power.zt, start=1):
+        params[f"{N['rt']}[{k}]"] = z.real
+        params[f"{N['xt']}[{k}]"] = z.imag
     params.update(extra)
     return params
 
 
+def _network_fmu(power: PowerSystem, export_missing: bool):
+    """(FMU, note, its tree parameters, network port index of each converter)."""
+    from harness.scenario.network_fmu import network_fmu_for
+
+    # the committed CollectorNetwork(N) puts converter k at node k and takes the tree as
+    # parameters: map the bus tree onto it (a junction needs a leaf converter to host it)
+    nodes = _legacy_nodes(power)
+    index = [0] * power.n
+    for j, (k, _, _, _) in enumerate(nodes, start=1):
+        index[k] = j
+    params = {}
+    for j, (_, parent, zb, zt) in enumerate(nodes, start=1):
+        params.update({f"parent[{j}]": parent, f"Rb[{j}]": zb.real, f"Xb[{j}]": zb.imag,
+                       f"Rt[{j}]": zt.real, f"Xt[{j}]": zt.imag})
+    return (*network_fmu_for(power.n, export_missing=export_missing), params, index)
+
+
+def _legacy_nodes(power: PowerSystem) -> list[tuple[int, int, complex, complex]]:
+    children: list[list[int]] = [[] for _ in range(power.m + 1)]
+    for b, p in enumerate(power.bus_parent, start=1):
+        children[p].append(b)
+    at: list[list[int]] = [[] for _ in range(power.m + 1)]
+    for k, b in enumerate(power.conv_bus):
+        at[b].append(k)
+    live = [False] * (power.m + 1)
+    for b in range(power.m, 0, -1):
+        live[b] = live[b] or bool(at[b])
+        live[power.bus_parent[b - 1]] |= live[b]
+    nodes: list[tuple[int, int, complex, complex]] = []
+
+    def host(k, parent, zb, extra=0j):
+        nodes.append((k, parent, zb, power.zt[k] + extra))
+        return len(nodes)
+
+    def attach(b, parent, z_acc):
+        if at[b]:
+            first = host(at[b][0], parent, z_acc)
+            for k in at[b][1:]:
+                host(k, first, 0j)
+            for c in children[b]:
+                attach(c, first, power.zb[c - 1])
+            return
+        alive = [c for c in children[b] if live[c]]
+        if len(alive) == 1:
+            attach(alive[0], parent, z_acc + power.zb[alive[0] - 1])
+        elif alive:
+            leaf = next((c for c in alive if not children[c] and len(at[c]) == 1), None)
+            if leaf is None:
+                raise TopologyError(
+                    f"node {power.bus_names[b - 1]!r} has no converter and {len(alive)} branches "
+                    "with converters leave it; the CollectorNetwork model puts a converter at "
+                    "every junction. Put a converter there, or describe the network with "
+                    "generic [[components]]")
+            first = host(at[leaf][0], parent, z_acc, extra=power.zb[leaf - 1])
+            for c in alive:
+                if c != leaf:
+                    attach(c, first, power.zb[c - 1])
+
+    for c in children[0]:
+        attach(c, 0, power.zb[c - 1])
+    return nodes
+
+
 def _initial_angles(power: PowerSystem) -> list[float]:
     """Steady-state PLL angles as the initialization's first guess (0 where none is found)."""
-    from harness.analysis.network import steady_state_angles
-
     try:
         return [float(a) for a in steady_state_angles(power)]
     except UserError:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, model_validator
 
 Scalar = Union[bool, int, float]          # bool first: TOML booleans stay booleans
 ParameterValue = Union[bool, int, float]
@@ -173,6 +173,43 @@ class Converter(_Table):
         return self.rating_mva if self.rating_mva is not None else self.rating_mw
 
 
+def _converter_keys_without_place():
+    """The keys of `[[converters]]` except `name` and `node` (a feeder names and places them),
+    checked by `Converter`'s own rules; new converter keys reach feeders without an edit here."""
+    fields = {k: (f.annotation, f) for k, f in Converter.model_fields.items()
+              if k not in ("name", "node")}
+
+    def _as_converter(self):
+        try:
+            Converter.model_validate({"name": "-", "node": "-",
+                                      **self.model_dump(by_alias=True, exclude_unset=True)})
+        except ValidationError as exc:
+            raise ValueError("; ".join(e["msg"].replace("Value error, ", "")
+                                       for e in exc.errors())) from None
+        return self
+
+    return create_model("FeederConverter", __base__=_Table,
+                        __validators__={"_as_converter": model_validator(mode="after")(_as_converter)},
+                        **fields)
+
+
+FeederConverter = _converter_keys_without_place()
+
+
+class Feeder(_Table):
+    """`count` buses in a chain from bus `from`, each with one converter, both named
+    `<name>_<k>`; the first `first_km` from `from`, the others `spacing_km` apart."""
+    name: str
+    from_: str = Field(alias="from")
+    count: Annotated[int, Field(gt=0)]
+    first_km: NonNegative
+    spacing_km: NonNegative
+    r_ohm_per_km: float
+    x_ohm_per_km: float
+    kv: Positive | None = None                   # default: the voltage level of bus `from`
+    converter: FeederConverter                   # type: ignore[valid-type]
+
+
 class Network(_Table):
     fmu: str | None = None                       # default: fmus/CollectorNetwork_N{N}.fmu or export
     parameters: dict[str, ParameterValue] = {}
@@ -202,7 +239,9 @@ class EventSpec(_Table):
 
 class Output(_Table):
     interval: Positive | None = None
+    #: recorded `instance.variable`s; `*` and `?` match as in file names (`"*.f_pll"`)
     variables: list[str] = []
+    figures: Literal["worst", "all", "none"] = "worst"
 
 
 class Simulation(_Table):
@@ -247,6 +286,7 @@ class Scenario(_Table):
     grid: Grid | None = None
     nodes: list[Node] = []
     branches: list[Branch] = []
+    feeders: list[Feeder] = []
     network: Network = Network()
     converters: list[Converter] = []
     components: list[ComponentSpec] = []
@@ -257,10 +297,11 @@ class Scenario(_Table):
 
     @model_validator(mode="after")
     def _sections(self) -> "Scenario":
-        power = self.grid is not None or bool(self.converters) or bool(self.branches)
+        power = (self.grid is not None or bool(self.converters) or bool(self.branches)
+                 or bool(self.feeders))
         if power:
             missing = [k for k, v in (("system", self.system), ("grid", self.grid)) if v is None]
-            if not self.converters:
+            if not self.converters and not self.feeders:
                 missing.append("converters")
             if missing:
                 raise ValueError("a power-system scenario needs [system], [grid] and "
@@ -268,7 +309,8 @@ class Scenario(_Table):
         elif not self.components:
             raise ValueError("nothing to simulate: give [grid] and [[converters]], "
                              "or generic [[components]]")
-        names = [c.name for c in self.converters] + [c.name for c in self.components]
+        names = ([c.name for c in self.converters] + [c.name for c in self.components]
+                 + [f"{f.name}_{k}" for f in self.feeders for k in range(1, f.count + 1)])
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
             raise ValueError(f"instance names must be unique; repeated: {', '.join(dup)}")

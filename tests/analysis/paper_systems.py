@@ -14,8 +14,8 @@ def case_a(sync_method: int = 0, **parameters) -> PowerSystem:
     z_base = KV**2 / 2.0
     return PowerSystem(
         s_base_mva=2.0, f_nom=50.0, grid=GridData(1.0, ZG, PAPER_FAULT),
-        parent=(0,), zb=(5 * LINE_OHM_PER_KM / z_base,), zt=(0.002 + 0.05j,),
-        converters=(ConverterData("vsc1", 1, 1.0 + 0j, -1.0j, sync_method=sync_method,
+        bus_parent=(0,), zb=(5 * LINE_OHM_PER_KM / z_base,), conv_bus=(1,), zt=(0.002 + 0.05j,),
+        converters=(ConverterData("vsc1", 1.0 + 0j, -1.0j, sync_method=sync_method,
                                   parameters=dict(parameters)),))
 
 
@@ -26,9 +26,9 @@ def case_b(sync_method: int = 0, **parameters) -> PowerSystem:
     params = {"I_max": 0.5, **parameters}
     return PowerSystem(
         s_base_mva=4.0, f_nom=50.0, grid=GridData(1.0, ZG, PAPER_FAULT),
-        parent=(0, 1), zb=(5 * LINE_OHM_PER_KM / z_base, 50 * LINE_OHM_PER_KM / z_base),
+        bus_parent=(0, 1), conv_bus=(1, 2), zb=(5 * LINE_OHM_PER_KM / z_base, 50 * LINE_OHM_PER_KM / z_base),
         zt=(0.004 + 0.1j, 0.004 + 0.1j),
-        converters=(ConverterData("vsc1", 1, 0.5 + 0j, -0.5j, sync_method=sync_method,
+        converters=(ConverterData("vsc1", 0.5 + 0j, -0.5j, sync_method=sync_method,
                                   parameters=dict(params)),
-                    ConverterData("vsc2", 2, 0.5 + 0j, -0.5j, sync_method=sync_method,
+                    ConverterData("vsc2", 0.5 + 0j, -0.5j, sync_method=sync_method,
                                   parameters=dict(params))))

@@ -1,13 +1,17 @@
-"""Network algebra against hand derivations and the paper's Table II."""
+"""Operating-point algebra (offset terms, equilibria, steady-state angles) against hand
+derivations and the paper's Table II; the tree algebra itself: tests/analysis/test_powersystem_tree.py."""
 from __future__ import annotations
 
 import cmath
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
-from harness.analysis import network
+from harness.powersystem import operating as network
+from harness.powersystem.model import NetworkError
+from harness.powersystem.tree import z_matrix
 from harness.powersystem import ConverterData, Fault, GridData, PowerSystem
 from paper_systems import case_a, case_b
 
@@ -41,8 +45,9 @@ def test_no_equilibrium_in_the_paper_faults_but_before_them():
 def _two_node(parent2: int) -> PowerSystem:
     return PowerSystem(
         s_base_mva=1.0, f_nom=50.0, grid=GridData(1.0, 0.01 + 0.1j, None),
-        parent=(0, parent2), zb=(0.02 + 0.2j, 0.03 + 0.4j), zt=(0.001 + 0.05j, 0.002 + 0.07j),
-        converters=(ConverterData("a", 1, 1.0, -1j), ConverterData("b", 2, 0.5, -0.5j)))
+        bus_parent=(0, parent2), zb=(0.02 + 0.2j, 0.03 + 0.4j), conv_bus=(1, 2),
+        zt=(0.001 + 0.05j, 0.002 + 0.07j),
+        converters=(ConverterData("a", 1.0, -1j), ConverterData("b", 0.5, -0.5j)))
 
 
 def test_z_matrix_chain_by_hand():
@@ -50,14 +55,14 @@ def test_z_matrix_chain_by_hand():
     zg, zb1, zb2, zt1, zt2 = 0.01 + 0.1j, 0.02 + 0.2j, 0.03 + 0.4j, 0.001 + 0.05j, 0.002 + 0.07j
     expected = np.array([[zg + zb1 + zt1, zg + zb1],
                          [zg + zb1, zg + zb1 + zb2 + zt2]])
-    np.testing.assert_allclose(network.z_matrix(_two_node(1)), expected, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(z_matrix(_two_node(1)), expected, rtol=0, atol=1e-15)
 
 
 def test_z_matrix_star_by_hand():
     # both nodes hang from the GCP: only Zg is common
     zg, zb1, zb2, zt1, zt2 = 0.01 + 0.1j, 0.02 + 0.2j, 0.03 + 0.4j, 0.001 + 0.05j, 0.002 + 0.07j
     expected = np.array([[zg + zb1 + zt1, zg], [zg, zg + zb2 + zt2]])
-    np.testing.assert_allclose(network.z_matrix(_two_node(0)), expected, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(z_matrix(_two_node(0)), expected, rtol=0, atol=1e-15)
 
 
 def test_z_matrix_is_the_solution_of_the_circuit():
@@ -68,8 +73,9 @@ def test_z_matrix_is_the_solution_of_the_circuit():
     parent = tuple(int(rng.integers(0, k)) for k in range(1, n + 1))
     zb = tuple(complex(*rng.uniform(0.001, 0.1, 2)) for _ in range(n))
     zt = tuple(complex(*rng.uniform(0.001, 0.1, 2)) for _ in range(n))
-    convs = tuple(ConverterData(f"c{k}", k, 1.0, 0.0) for k in range(1, n + 1))
-    system = PowerSystem(1.0, 50.0, GridData(1.0, 0.05 + 0.2j, None), parent, zb, zt, convs)
+    convs = tuple(ConverterData(f"c{k}", 1.0, 0.0) for k in range(1, n + 1))
+    system = PowerSystem(1.0, 50.0, GridData(1.0, 0.05 + 0.2j, None), parent, zb,
+                         tuple(range(1, n + 1)), zt, convs)
     i = rng.normal(size=n) + 1j * rng.normal(size=n)
     sub = i.copy()
     for k in range(n, 0, -1):
@@ -82,24 +88,26 @@ def test_z_matrix_is_the_solution_of_the_circuit():
         up = v0 if parent[k - 1] == 0 else v[parent[k - 1] - 1]
         v[k - 1] = up + zb[k - 1] * sub[k - 1]
     u = v + np.array(zt) * i
-    np.testing.assert_allclose(e + network.z_matrix(system) @ i, u, rtol=1e-13)
+    np.testing.assert_allclose(e + z_matrix(system) @ i, u, rtol=1e-13)
 
 
-def test_bad_trees_are_rejected_with_the_node():
-    bad = PowerSystem(1.0, 50.0, GridData(1.0, 0.1j, None), (0, 2), (0.1j, 0.1j), (0.1j, 0.1j),
-                      (ConverterData("a", 1, 1.0, 0), ConverterData("b", 2, 1.0, 0)))
-    with pytest.raises(network.NetworkError, match="node 2 has parent 2"):
-        network.z_matrix(bad)
-    short = PowerSystem(1.0, 50.0, GridData(1.0, 0.1j, None), (0,), (0.1j,), (), ())
-    with pytest.raises(network.NetworkError, match="zt 0 entries"):
-        network.z_matrix(short)
+def test_bad_trees_are_rejected_with_the_bus():
+    two = (ConverterData("a", 1.0, 0), ConverterData("b", 1.0, 0))
+    with pytest.raises(NetworkError, match="bus 2 has parent 2"):
+        PowerSystem(1.0, 50.0, GridData(1.0, 0.1j, None), (0, 2), (0.1j, 0.1j), (1, 2),
+                    (0.1j, 0.1j), two)
+    with pytest.raises(NetworkError, match="zt 1 entries"):
+        PowerSystem(1.0, 50.0, GridData(1.0, 0.1j, None), (0,), (0.1j,), (1, 1), (0.1j,), two)
+    with pytest.raises(NetworkError, match="converter 'b': bus 3 is not a bus"):
+        PowerSystem(1.0, 50.0, GridData(1.0, 0.1j, None), (0, 1), (0.1j, 0.1j), (1, 3),
+                    (0.1j, 0.1j), two)
 
 
 def test_offsets_with_angles_follow_eq_5():
     # eq. 5: I_j seen from k is rotated by delta_j - delta_k
     system = case_b()
     d = [0.3, -0.4]
-    z = network.z_matrix(system)
+    z = z_matrix(system)
     i = np.array([0.5, 0.5 + 0.1j])
     a1 = (z[0, 0] * i[0] + z[0, 1] * i[1] * cmath.exp(1j * (d[1] - d[0]))).imag
     a2 = (z[1, 0] * i[0] * cmath.exp(1j * (d[0] - d[1])) + z[1, 1] * i[1]).imag
@@ -132,8 +140,7 @@ def test_fault_steady_state_when_it_exists():
     # Case A with a 0.5 p.u. residual: |a| = 0.103 < 0.5, so delta = jump + asin(a / U_g)
     f = Fault(0.2, 0.7, residual=0.5, phase_jump=-0.3)
     a_sys = case_a()
-    system = PowerSystem(a_sys.s_base_mva, a_sys.f_nom, GridData(1.0, a_sys.grid.zg, f),
-                         a_sys.parent, a_sys.zb, a_sys.zt, a_sys.converters)
+    system = dataclasses.replace(a_sys, grid=GridData(1.0, a_sys.grid.zg, f))
     d = network.steady_state_angles(system, "fault")[0]
     a = network.offset_terms(system, "fault")[0]
     assert d == pytest.approx(-0.3 + math.asin(a / 0.5), abs=1e-10)

@@ -1,6 +1,7 @@
 """The monolithic reference against analytic solutions and the VSC model's own definitions."""
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from pathlib import Path
@@ -8,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.analysis import network, reference, verdicts
+from harness.powersystem import operating as network
+from harness.analysis import reference, verdicts
 from harness.powersystem import ConverterData, Fault, GridData, PowerSystem
 from paper_systems import case_a
 
@@ -17,8 +19,8 @@ VSC_MO = Path(__file__).resolve().parents[2] / "modelica" / "GridSync" / "VSC.mo
 
 def stiff(fault: Fault | None, freq_offset_hz: float = 0.0, **parameters) -> PowerSystem:
     """One converter on an ideal source: no impedance anywhere, so u = E whatever the current."""
-    return PowerSystem(1.0, 50.0, GridData(1.0, 0j, fault, freq_offset_hz), (0,), (0j,), (0j,),
-                       (ConverterData("vsc1", 1, 1.0 + 0j, -1.0j, parameters=dict(parameters)),))
+    return PowerSystem(1.0, 50.0, GridData(1.0, 0j, fault, freq_offset_hz), (0,), (0j,), (1,), (0j,),
+                       (ConverterData("vsc1", 1.0 + 0j, -1.0j, parameters=dict(parameters)),))
 
 
 def test_pll_phase_step_matches_the_linear_loop():
@@ -191,8 +193,7 @@ def test_start_at_rest_stays_at_rest():
 def case_b_no_fault() -> PowerSystem:
     from paper_systems import case_b
     b = case_b()
-    return PowerSystem(b.s_base_mva, b.f_nom, GridData(1.0, b.grid.zg, None), b.parent, b.zb, b.zt,
-                       b.converters)
+    return dataclasses.replace(b, grid=GridData(1.0, b.grid.zg, None))
 
 
 @pytest.mark.slow

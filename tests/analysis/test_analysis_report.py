@@ -8,7 +8,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from harness.analysis import network, report, verdicts
+from harness.powersystem import operating as network
+from harness.analysis import report, verdicts
 from harness.cli import main
 from paper_systems import case_b
 

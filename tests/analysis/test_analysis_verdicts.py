@@ -1,6 +1,7 @@
 """Verdict logic on synthetic trajectories whose answer is known by construction."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -8,7 +9,7 @@ import pandas as pd
 import pytest
 
 from harness.analysis import verdicts
-from harness.powersystem import Fault, GridData, PowerSystem
+from harness.powersystem import Fault, GridData
 from paper_systems import case_a
 
 T = np.round(np.arange(0.0, 1.2 + 1e-9, 1e-4), 10)
@@ -99,9 +100,8 @@ def test_alternating_deviation_without_lock_is_not_converged():
 def test_phase_jump_followed_by_the_pll_is_not_a_slip():
     # the grid angle jumps by -2 rad in the fault; a PLL whose angle follows it is locked
     a = case_a()
-    system = PowerSystem(a.s_base_mva, a.f_nom,
-                         GridData(1.0, a.grid.zg, Fault(F0, CLEAR, 0.5, phase_jump=-2.0)),
-                         a.parent, a.zb, a.zt, a.converters)
+    system = dataclasses.replace(
+        a, grid=GridData(1.0, a.grid.zg, Fault(F0, CLEAR, 0.5, phase_jump=-2.0)))
     delta = 0.3 + np.where(IN_FAULT, -2.0, 0.0)
     v = verdicts.assess(frame(np.full_like(T, 50.0), np.zeros_like(T), delta), system, ["vsc1"])
     assert v["vsc1"]["fault"]["slips"] == 0

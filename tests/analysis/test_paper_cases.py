@@ -8,7 +8,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from harness.analysis import compare, network, verdicts
+from harness.powersystem import operating as network
+from harness.analysis import compare, verdicts
 from harness.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -1,4 +1,5 @@
-"""The power-system front end: p.u. conversion against hand computation, topology mapping."""
+"""The power-system front end: p.u. conversion against hand computation, the bus tree
+(junction buses, several converters per bus, loops, `[[feeders]]`)."""
 import math
 
 import numpy as np
@@ -26,9 +27,9 @@ def test_case_a_line_in_pu(tmp_path):
     assert power.zb[0] == pytest.approx(0.000941224 + 0.002693061j, abs=1e-9)   # by hand
     assert power.zt == (0.002 + 0.05j,)             # transformer on its own 2 MVA = system base
     assert power.grid.zg == 0.1 + 0.3j
-    assert power.parent == (0,)
+    assert (power.bus_parent, power.conv_bus, power.bus_names) == ((0,), (1,), ("A",))
     c = power.converters[0]
-    assert (c.i_normal, c.i_fault, c.node) == (1 + 0j, -1j, 1)
+    assert (c.i_normal, c.i_fault) == (1 + 0j, -1j)
 
 
 def test_case_a_offset_term_is_the_papers(tmp_path):
@@ -45,7 +46,7 @@ def test_case_b_bases_and_offsets(tmp_path):
     assert power.zb == pytest.approx((z1, z2), rel=REL)
     # 0.002 + j0.05 on 2 MVA is 0.004 + j0.1 on the 4 MVA system base (DESIGN section 2)
     assert power.zt == pytest.approx((0.004 + 0.1j, 0.004 + 0.1j), rel=REL)
-    assert power.parent == (0, 1)
+    assert (power.bus_parent, power.conv_bus) == ((0, 1), (1, 2))
     assert [c.i_fault for c in power.converters] == [-0.5j, -0.5j]   # 1 p.u. of 2 MVA on 4 MVA
     zg = power.grid.zg
     z = np.array([[zg + z1 + power.zt[0], zg + z1],
@@ -113,44 +114,66 @@ def tree(nodes, branches, converters):
 
 def test_two_converters_on_one_bus(tmp_path):
     power = ps(tmp_path, tree(["A"], [("GCP", "A", 0.01, 0.02)], [("c1", "A"), ("c2", "A")]))
-    assert power.parent == (0, 1) and power.zb == (0.01 + 0.02j, 0j)
+    assert (power.bus_parent, power.zb, power.conv_bus) == ((0,), (0.01 + 0.02j,), (1, 1))
+    assert power.zt == (0.002 + 0.05j, 0.002 + 0.05j)
 
 
-def test_bus_without_converter_in_series_is_merged(tmp_path):
+def test_bus_without_converter_in_series_stays_a_bus(tmp_path):
     power = ps(tmp_path, tree(["M", "A"], [("GCP", "M", 0.01, 0.02), ("M", "A", 0.03, 0.04)],
                               [("c1", "A")]))
-    assert power.parent == (0,) and power.zb[0] == pytest.approx(0.04 + 0.06j, rel=REL)
+    assert (power.bus_names, power.bus_parent, power.conv_bus) == (("M", "A"), (0, 1), (2,))
+    assert power.zb == pytest.approx((0.01 + 0.02j, 0.03 + 0.04j), rel=REL)
 
 
-def test_junction_without_converter_hosts_a_leaf(tmp_path):
-    # GCP - J - A (c1), J - B (c2): c1's branch J-A carries only c1's current, so c1 can sit
-    # at J through branch + transformer; c2 then hangs from J.
-    power = ps(tmp_path, tree(["J", "A", "B"], [("GCP", "J", 0.01, 0.02), ("J", "A", 0.03, 0.04),
-                                                ("J", "B", 0.05, 0.06)], [("c1", "A"), ("c2", "B")]))
-    assert power.parent == (0, 1)
-    assert power.zb == pytest.approx((0.01 + 0.02j, 0.05 + 0.06j), rel=REL)
-    assert power.zt == pytest.approx((0.03 + 0.04j + 0.002 + 0.05j, 0.002 + 0.05j), rel=REL)
-    assert [c.name for c in power.converters] == ["c1", "c2"]
-
-
-def test_junction_without_converter_and_no_leaf_is_refused(tmp_path):
+def test_junction_buses_and_depth_first_numbering(tmp_path):
+    # GCP - J, J - A - C, J - B - D: the junction J has no converter; buses are numbered
+    # depth first (a feeder's buses consecutive), parents before children
     text = tree(["J", "A", "B", "C", "D"],
                 [("GCP", "J", 0.01, 0.02), ("J", "A", 0.03, 0.04), ("J", "B", 0.05, 0.06),
                  ("A", "C", 0.01, 0.01), ("B", "D", 0.01, 0.01)],
-                [("c0", "J"), ("c1", "A"), ("c2", "C"), ("c3", "B"), ("c4", "D")])
-    assert ps(tmp_path, text).parent == (0, 1, 2, 1, 4)   # with a converter at J: fine
-    text = tree(["J", "A", "B", "C", "D"],
-                [("GCP", "J", 0.01, 0.02), ("J", "A", 0.03, 0.04), ("J", "B", 0.05, 0.06),
-                 ("A", "C", 0.01, 0.01), ("B", "D", 0.01, 0.01)],
-                [("c2", "C"), ("c4", "D")])
-    with pytest.raises(UserError, match="node 'J' has no converter and 2 branches"):
-        ps(tmp_path, text)
+                [("c2", "C"), ("c4", "D"), ("c1", "A")])
+    power = ps(tmp_path, text)
+    assert power.bus_names == ("J", "A", "C", "B", "D")
+    assert power.bus_parent == (0, 1, 2, 1, 4)
+    assert power.conv_bus == (3, 5, 2)
+    assert [c.name for c in power.converters] == ["c2", "c4", "c1"]
+    assert power.zb == pytest.approx((0.01 + 0.02j, 0.03 + 0.04j, 0.01 + 0.01j, 0.05 + 0.06j,
+                                      0.01 + 0.01j), rel=REL)
 
 
-def test_loop_and_island(tmp_path):
-    with pytest.raises(UserError, match="closes a loop"):
+def test_converter_at_the_gcp_gets_its_own_bus(tmp_path):
+    power = ps(tmp_path, tree(["A"], [("GCP", "A", 0.01, 0.02)], [("c1", "GCP"), ("c2", "A")]))
+    assert (power.bus_names, power.bus_parent, power.zb) == (("GCP", "A"), (0, 0),
+                                                             (0j, 0.01 + 0.02j))
+    assert power.conv_bus == (1, 2)
+
+
+def test_loop_is_refused_naming_its_buses_and_line(tmp_path):
+    text = tree(["A", "B", "C"], [("GCP", "A", 0.01, 0.02), ("A", "B", 0.01, 0.02),
+                                  ("B", "C", 0.01, 0.02), ("C", "A", 0.01, 0.02)], [("c1", "B")])
+    with pytest.raises(UserError) as info:
+        compile_scenario(load(write(tmp_path, text)), export_missing=False)
+    lines = [i for i, l in enumerate(text.splitlines(), 1) if l == "[[branches]]"]
+    message = str(info.value)
+    # the branch found to close the loop depends on the search order; its line is named
+    i = int(message.split(": branches[")[1][0])
+    assert i in (2, 3)
+    assert message.startswith(f"{tmp_path / 'case.toml'}:{lines[i]}: branches[{i}] ")
+    assert "closes a loop through the buses " in message
+    ring = message.split("through the buses ")[1].split(";")[0].split(" - ")
+    assert ring[0] == ring[-1] and sorted(ring[:-1]) == ["A", "B", "C"]
+    # a loop through the grid-connection point, and two parallel branches
+    with pytest.raises(UserError, match=r"closes a loop through the buses (A - GCP - B - A|"
+                                        r"B - GCP - A - B)"):
         ps(tmp_path, tree(["A", "B"], [("GCP", "A", 0.01, 0.02), ("A", "B", 0.01, 0.02),
                                        ("B", "GCP", 0.01, 0.02)], [("c1", "B")]))
+    with pytest.raises(UserError, match=r"branches\[1\] \(GCP - A\) closes a loop through "
+                                        r"the buses (GCP - A - GCP|A - GCP - A)"):
+        ps(tmp_path, tree(["A"], [("GCP", "A", 0.01, 0.02), ("GCP", "A", 0.01, 0.02)],
+                          [("c1", "A")]))
+
+
+def test_island(tmp_path):
     with pytest.raises(UserError, match="no path to the grid-connection point"):
         ps(tmp_path, tree(["A", "B"], [("GCP", "A", 0.01, 0.02)], [("c1", "A"), ("c2", "B")]))
 
@@ -168,7 +191,8 @@ def test_system_of_case_b(tmp_path):
     assert ("network.i0_re", "grid.i_re") in edges and ("grid.u_im", "network.u0_im") in edges
     assert len(edges) == 12
     net = system.components[1].parameters
-    assert net["parent[2]"] == 1 and net["Xt[2]"] == pytest.approx(0.1, rel=REL)
+    assert net["Xt[2]"] == pytest.approx(0.1, rel=REL)
+    assert net["Xb[2]"] == pytest.approx(50 * 0.3299 / (35.0 ** 2 / 4.0), rel=REL)
     grid = system.components[0].parameters
     assert (grid["t_fault"], grid["t_clear"], grid["U_fault"], grid["Z_change"]) == \
         (0.2, 0.7, 0.05, False)
