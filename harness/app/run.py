@@ -15,6 +15,10 @@ from harness.errors import UserError
 from harness.scenario.load import LoadedScenario, ScenarioError, apply_overrides, load, validate
 
 
+#: converters up to which `cosim run` prints one verdict line each (beyond: the plant summary)
+DESCRIBE_EACH = 10
+
+
 class RunError(UserError):
     """A run that started and failed; the message says where its rows are."""
 
@@ -74,6 +78,7 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
     """Compile, check, run, write results, figures and the summary of one case."""
     import pandas as pd
 
+    from harness.analysis.plant import describe_plant, plant_summary, ranked
     from harness.analysis.verdicts import assess, describe
     from harness.master.engine import Master
     from harness.results.figures import figures
@@ -122,24 +127,35 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
     recorder.close()
     timings["run_s"] = time.perf_counter() - t1
     t2 = time.perf_counter()
-    df = pd.read_csv(recorder.path)
+    df = (pd.read_parquet(recorder.parquet_path) if recorder.parquet_path is not None
+          else pd.read_csv(recorder.path))
+    power = compiled.power
     fault = None
-    if compiled.power is not None and compiled.power.grid.fault is not None:
-        fault = (compiled.power.grid.fault.start, compiled.power.grid.fault.clear)
-    files = figures(df, compiled.converters, out / "figures", title, fault)
-    verdict = ({} if compiled.power is None else
-               assess(df, compiled.power, list(compiled.converters)))
+    if power is not None and power.grid.fault is not None:
+        fault = (power.grid.fault.start, power.grid.fault.clear)
+    verdict, plant, ranking = {}, None, list(compiled.converters)
+    if power is not None:
+        verdict = assess(df, power, list(compiled.converters))
+        plant = plant_summary(verdict, power)
+        ranking = ranked(verdict)
+    f_grid = (power.f_nom + power.grid.freq_offset_hz) if power is not None else 50.0
+    files = figures(df, compiled.converters, out / "figures", title, fault,
+                    which=sc.simulation.output.figures, ranking=ranking, f_grid=f_grid)
     timings["post_s"] = time.perf_counter() - t2
     timings["total_s"] = time.perf_counter() - t0
     summary = dict(status="ok", **base, timings=timings, rows=recorder.rows,
                    steps=round((sc.simulation.stop - sc.simulation.start) / sc.simulation.step),
-                   final_values=recorder.final_values, verdicts=verdict,
+                   final_values=recorder.final_values, plant=plant, verdicts=verdict,
                    files=[p.relative_to(out) for p in [recorder.path, recorder.parquet_path, *files]
                           if p is not None], notes=[*compiled.notes, *master.notes])
     write_summary(out, **summary)
     say(f"{label or title}: {recorder.rows} rows, {timings['run_s']:.2f} s; results in {out}")
-    for line in describe(verdict):
-        say(f"  {line}")
+    if len(verdict) <= DESCRIBE_EACH:
+        for line in describe(verdict):
+            say(f"  {line}")
+    if plant is not None and len(verdict) > 2:
+        for line in describe_plant(plant):
+            say(f"  {line}")
     return {"df": df, "compiled": compiled, "summary": summary, "fault": fault}
 
 

@@ -2,8 +2,14 @@
 
 Per converter: terminal voltage |u|, q-axis voltage u_q (with the FFC estimate a_hat when the
 converter reports it), PLL frequency, and the d/q currents; the fault window is shaded. An
-overview puts all converters and the grid-connection voltage on one page; a sweep gets one
-overlay of u_q and f_pll of every run (the paper's Fig. 15 method comparison).
+overview puts all converters and the grid-connection voltage on one page: one line each for a
+few converters, and for a plant (more than `OVERVIEW_LINES` converters) the min/median/max
+envelope of |u|, u_q and f_pll with the worst few drawn, above a converter x time strip of the
+frequency deviation. A sweep gets one overlay of u_q and f_pll of every run (the paper's
+Fig. 15 method comparison).
+
+Which converters get their own figure: `"all"`, `"none"`, or `"worst"` (default): the first
+`WORST_FIGURES` of the ranking the caller passes (worst first; the analysis ranks them).
 """
 from __future__ import annotations
 
@@ -18,6 +24,12 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 FAULT_COLOR = "#f4cccc"
+#: converters up to which the overview draws one line each (with a legend)
+OVERVIEW_LINES = 6
+#: converters drawn over the envelope of a plant overview, and per-converter figures by default
+WORST_FIGURES = 3
+#: time columns of the strip at most (the rows are decimated by striding beyond)
+STRIP_COLUMNS = 1500
 
 
 def _shade(ax, fault: tuple[float, float] | None) -> None:
@@ -96,6 +108,64 @@ def overview_figure(df: pd.DataFrame, converters: Sequence[str], out: Path, titl
     return out
 
 
+def _stack(df: pd.DataFrame, converters: Sequence[str], var: str) -> np.ndarray | None:
+    cols = [f"{name}.{var}" for name in converters]
+    have = [c for c in cols if c in df.columns]
+    if not have:
+        return None
+    return df[have].to_numpy(dtype=float)
+
+
+def plant_overview_figure(df: pd.DataFrame, converters: Sequence[str], out: Path, title: str = "",
+                          fault: tuple[float, float] | None = None, highlight: Sequence[str] = (),
+                          f_grid: float = 50.0) -> Path:
+    """Envelopes of |u|, u_q and f_pll over all converters with `highlight` drawn, and a strip
+    of f_pll - f_grid (rows: converters in network order)."""
+    t = df["time"].to_numpy(dtype=float)
+    highlight = [h for h in highlight if h in converters][:WORST_FIGURES]
+    fig, axes = plt.subplots(4, 1, sharex=True, figsize=(9, 9.5), layout="constrained",
+                             gridspec_kw={"height_ratios": [1, 1, 1, 1.3]})
+    for ax, var, label in zip(axes[:3], ("u_mag", "u_q", "f_pll"),
+                              ("|u| (p.u.)", "u_q (p.u.)", "f_pll (Hz)")):
+        _shade(ax, fault)
+        ax.grid(True, lw=0.3)
+        ax.set_ylabel(label)
+        y = _stack(df, converters, var)
+        if y is None:
+            continue
+        lo, mid, hi = np.nanmin(y, axis=1), np.nanmedian(y, axis=1), np.nanmax(y, axis=1)
+        ax.fill_between(t, lo, hi, color="0.75", lw=0, label=f"min-max of {y.shape[1]}")
+        ax.plot(t, mid, color="0.25", lw=1.0, label="median")
+        for name in highlight:
+            col = _col(df, f"{name}.{var}")
+            if col is not None:
+                ax.plot(t, col, lw=0.9, label=name)
+    re, im = _col(df, "grid.u_re"), _col(df, "grid.u_im")
+    if re is not None and im is not None:
+        axes[0].plot(t, np.hypot(re, im), "k--", lw=0.8, label="GCP")
+    if axes[0].lines:
+        axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    strip = axes[3]
+    f = _stack(df, converters, "f_pll")
+    if f is not None:
+        every = max(1, len(t) // STRIP_COLUMNS)
+        dev = (f[::every] - f_grid).T
+        lim = float(np.nanpercentile(np.abs(dev), 99)) or 1.0
+        image = strip.imshow(dev, aspect="auto", interpolation="nearest", cmap="RdBu_r",
+                             vmin=-lim, vmax=lim, origin="upper",
+                             extent=(t[0], t[-1], dev.shape[0] + 0.5, 0.5))
+        fig.colorbar(image, ax=strip, label="f_pll - f_grid (Hz)", pad=0.01)
+        strip.set_ylabel("converter (network order)")
+        if fault is not None:
+            for x in fault:
+                strip.axvline(x, color="k", lw=0.6, ls=":")
+    strip.set_xlabel("time (s)")
+    fig.suptitle(title or "overview", fontsize=10)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
 def sweep_figure(runs: Sequence[tuple[str, pd.DataFrame]], converter: str, out: Path,
                  title: str = "", fault: tuple[float, float] | None = None) -> Path:
     """u_q and f_pll of one converter in every run of a sweep, overlaid (Fig. 15 style)."""
@@ -122,12 +192,27 @@ def sweep_figure(runs: Sequence[tuple[str, pd.DataFrame]], converter: str, out: 
 
 
 def figures(df: pd.DataFrame, converters: Sequence[str], folder: Path, title: str = "",
-            fault: tuple[float, float] | None = None) -> list[Path]:
+            fault: tuple[float, float] | None = None, which: str = "worst",
+            ranking: Sequence[str] | None = None, f_grid: float = 50.0) -> list[Path]:
+    """Per-converter figures (`which`: "worst" = the first `WORST_FIGURES` of `ranking`, worst
+    first; "all"; "none") and `overview.png`."""
     folder.mkdir(parents=True, exist_ok=True)
+    ranking = list(ranking) if ranking is not None else list(converters)
+    if which == "all":
+        chosen = set(converters)
+    elif which == "worst":
+        chosen = set(ranking[:WORST_FIGURES])
+    else:
+        chosen = set()
     written = []
     for name in converters:
-        p = converter_figure(df, name, folder / f"{name}.png", title, fault)
-        if p is not None:
-            written.append(p)
-    written.append(overview_figure(df, converters, folder / "overview.png", title, fault))
+        if name in chosen:
+            p = converter_figure(df, name, folder / f"{name}.png", title, fault)
+            if p is not None:
+                written.append(p)
+    if len(converters) > OVERVIEW_LINES:
+        written.append(plant_overview_figure(df, converters, folder / "overview.png", title,
+                                             fault, ranking, f_grid))
+    else:
+        written.append(overview_figure(df, converters, folder / "overview.png", title, fault))
     return written

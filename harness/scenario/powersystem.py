@@ -7,6 +7,7 @@ bus to converter k (`fmus/README.md`), its structure (`bus_parent`, `conv_bus`) 
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from dataclasses import dataclass, field
@@ -22,6 +23,14 @@ from harness.scenario.schema import SYNC_METHODS, Converter, Scenario
 from harness.scenario.topology import TopologyError, bus_tree, expand_feeders, impedance_pu
 
 RESERVED = ("grid", "network")
+#: converters from which a plant records, unless `[simulation.output]` says otherwise, only the
+#: signals the verdicts and figures read (`PLANT_SIGNALS` of every converter and the GCP
+#: voltage), every `PLANT_INTERVAL` s: about 6 N values per row instead of ~16 N + 2 M
+LARGE_PLANT = 20
+PLANT_SIGNALS = ("f_pll", "delta", "u_q", "u_mag", "a_hat", "ffc_on")
+#: s; 40 communication steps of 50 us, still 50 rows over the verdicts' 0.1 s tail and a
+#: quarter cycle per row only at a 125 Hz slip rate
+PLANT_INTERVAL = 2e-3
 
 __all__ = ["Compiled", "TopologyError", "compile_scenario", "impedance_pu", "power_system"]
 
@@ -36,6 +45,8 @@ class Compiled:
     #: instance -> parameters set only where the FMU has them (f_nom, x0 of a vendor converter)
     optional: dict[str, frozenset[str]] = field(default_factory=dict)
     notes: tuple[str, ...] = field(default_factory=tuple)
+    #: the outputs are the large-plant defaults: drop those an FMU lacks instead of failing
+    default_outputs: bool = False
 
 
 def sync_method_number(value) -> int:
@@ -189,8 +200,21 @@ def compile_scenario(loaded: LoadedScenario, *, network_fmu: Path | None = None,
             tuple(spec.steady_state) if spec.steady_state else None))
     connections += [Connection(c.from_, c.to, c.gain, c.offset) for c in sc.connections]
     events = tuple(Event(e.time, e.target, float(e.value)) for e in sc.events)
-    system = System(tuple(components), tuple(connections), events, options(sc))
-    return Compiled(system, power, names, net_path, optional, tuple(notes))
+    opts, default_outputs = options(sc), False
+    if power is not None and power.n >= LARGE_PLANT:
+        out = sc.simulation.output
+        if not out.variables:
+            opts = dataclasses.replace(opts, outputs=("grid.u_re", "grid.u_im") + tuple(
+                f"{c.name}.{v}" for c in power.converters for v in PLANT_SIGNALS))
+            default_outputs = True
+        if out.interval is None:
+            opts = dataclasses.replace(opts, output_interval=max(PLANT_INTERVAL, sc.simulation.step))
+        notes.append(f"plant of {power.n} converters: recording "
+                     + ("the default plant signals" if default_outputs else "the given signals")
+                     + f" every {opts.output_interval or sc.simulation.step:g} s")
+    system = System(tuple(components), tuple(connections), events, opts)
+    return Compiled(system, power, names, net_path, optional, tuple(notes),
+                    default_outputs=default_outputs)
 
 
 def _locate(loaded: LoadedScenario, message: str) -> str:

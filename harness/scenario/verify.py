@@ -7,6 +7,8 @@ mismatch between a vendor FMU and the p.u. contract, an input no connection driv
 from __future__ import annotations
 
 import dataclasses
+import fnmatch
+import re
 import zipfile
 from xml.etree import ElementTree
 from pathlib import Path
@@ -113,11 +115,53 @@ def check_system(loaded: LoadedScenario, compiled: Compiled) -> Compiled:
                                                          if k not in dropped})
         components.append(_check_component(ctx, comp, variables[comp.name], loc))
     if not ctx.problems:
+        outputs = _expand_outputs(ctx, compiled, components, variables)
+        system = dataclasses.replace(system, options=dataclasses.replace(system.options,
+                                                                         outputs=outputs))
         _check_wiring(ctx, dataclasses.replace(system, components=tuple(components)), variables)
     if ctx.problems:
         raise ScenarioError(ctx.problems[0] if len(ctx.problems) == 1 else
                             f"{len(ctx.problems)} problems:\n  " + "\n  ".join(ctx.problems))
     return dataclasses.replace(compiled, system=dataclasses.replace(system, components=tuple(components)))
+
+
+def _expand_outputs(ctx: _Context, compiled: Compiled, components: list[Component],
+                    variables: dict[str, dict]) -> tuple[str, ...]:
+    """`simulation.output.variables` with the patterns (`*`, `?`, `[...]`) replaced by the
+    outputs and locals they match (contract names), in instance then FMU order; the large-plant
+    defaults without the monitors an FMU lacks."""
+    wanted = compiled.system.options.outputs
+    if not any(_is_pattern(w) for w in wanted) and not compiled.default_outputs:
+        return wanted
+    names: list[str] = []
+    for comp in components:
+        contract = {pm.fmu_name: c for c, pm in comp.ports.items()}
+        names += [f"{comp.name}.{contract.get(v, v)}" for v, var in variables[comp.name].items()
+                  if var.causality in ("output", "local")]
+    if compiled.default_outputs:
+        have = set(names)
+        return tuple(w for w in wanted if w in have)
+    out: list[str] = []
+    seen: set[str] = set()
+    for i, w in enumerate(wanted):
+        if not _is_pattern(w):
+            hits = [w]
+        else:
+            rx = re.compile(fnmatch.translate(w))
+            hits = [n for n in names if rx.match(n)]
+            if not hits:
+                ctx.fail(f"{ctx.at('simulation', 'output', 'variables')}: output pattern {w!r} "
+                         "matches no output of any instance (patterns match 'instance.variable', "
+                         "e.g. '*.f_pll', 'F1_*.u_q')")
+        for n in hits:
+            if n not in seen:
+                seen.add(n)
+                out.append(n)
+    return tuple(out)
+
+
+def _is_pattern(name: str) -> bool:
+    return any(ch in name for ch in "*?[")
 
 
 def _check_component(ctx: _Context, comp: Component, vars_: dict, loc: tuple) -> Component:
