@@ -76,12 +76,9 @@ def _progress(options, label: str, quiet: bool):
 def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=print,
              label: str | None = None) -> dict:
     """Compile, check, run, write results, figures and the summary of one case."""
-    import pandas as pd
-
-    from harness.analysis.plant import describe_plant, plant_summary, ranked
-    from harness.analysis.verdicts import assess, describe
+    from harness.analysis.plant import describe_plant
+    from harness.analysis.verdicts import describe
     from harness.master.engine import Master
-    from harness.results.figures import figures
     from harness.results.summary import write_summary
     from harness.results.writer import CsvRecorder
     from harness.scenario.powersystem import compile_scenario
@@ -127,20 +124,8 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
     recorder.close()
     timings["run_s"] = time.perf_counter() - t1
     t2 = time.perf_counter()
-    df = (pd.read_parquet(recorder.parquet_path) if recorder.parquet_path is not None
-          else pd.read_csv(recorder.path))
-    power = compiled.power
-    fault = None
-    if power is not None and power.grid.fault is not None:
-        fault = (power.grid.fault.start, power.grid.fault.clear)
-    verdict, plant, ranking = {}, None, list(compiled.converters)
-    if power is not None:
-        verdict = assess(df, power, list(compiled.converters))
-        plant = plant_summary(verdict, power)
-        ranking = ranked(verdict)
-    f_grid = (power.f_nom + power.grid.freq_offset_hz) if power is not None else 50.0
-    files = figures(df, compiled.converters, out / "figures", title, fault,
-                    which=sc.simulation.output.figures, ranking=ranking, f_grid=f_grid)
+    df, verdict, plant, files, fault = post_process(recorder, compiled, out, title,
+                                                    sc.simulation.output.figures)
     timings["post_s"] = time.perf_counter() - t2
     timings["total_s"] = time.perf_counter() - t0
     summary = dict(status="ok", **base, timings=timings, rows=recorder.rows,
@@ -157,6 +142,32 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
         for line in describe_plant(plant):
             say(f"  {line}")
     return {"df": df, "compiled": compiled, "summary": summary, "fault": fault}
+
+
+def post_process(recorder, compiled, out: Path, title: str, which: str = "worst"):
+    """Read the results back, judge them, draw the figures: (df, verdicts, plant summary,
+    figure files, fault window). The analysis judges; `results` only draws what it is given."""
+    import pandas as pd
+
+    from harness.analysis.plant import plant_summary, ranked
+    from harness.analysis.verdicts import assess
+    from harness.results.figures import figures
+
+    df = (pd.read_parquet(recorder.parquet_path) if recorder.parquet_path is not None
+          else pd.read_csv(recorder.path))
+    power = compiled.power
+    fault = None
+    if power is not None and power.grid.fault is not None:
+        fault = (power.grid.fault.start, power.grid.fault.clear)
+    verdict, plant, ranking = {}, None, list(compiled.converters)
+    if power is not None:
+        verdict = assess(df, power, list(compiled.converters))
+        plant = plant_summary(verdict, power)
+        ranking = ranked(verdict)
+    f_grid = (power.f_nom + power.grid.freq_offset_hz) if power is not None else 50.0
+    files = figures(df, compiled.converters, out / "figures", title, fault, which=which,
+                    ranking=ranking, f_grid=f_grid)
+    return df, verdict, plant, files, fault
 
 
 # ---------------------------------------------------------------------------------------------

@@ -190,3 +190,23 @@ def test_generic_scenario(tmp_path):
     o = system.options
     assert (o.coupling, o.algebraic_loops, o.initialization, o.output_interval, o.outputs) == \
         ("jacobi", "delay", "none", 0.01, ("sink.out",))
+
+
+def test_output_patterns_expand_to_the_matching_outputs(tmp_path):
+    text = CASE_A.replace("[simulation]\nstop = 1.0\n", '[simulation]\nstop = 1.0\n\n'
+                          '[simulation.output]\nvariables = ["*.f_pll", "grid.u_*", "vsc1.u_q", '
+                          '"vsc?.f_pll"]\n')
+    loaded, compiled = scenario(tmp_path, text=text)
+    outputs = check_system(loaded, compiled).system.options.outputs
+    # in the order given, each name once, instances then FMU variable order within a pattern
+    assert outputs == ("vsc1.f_pll", "grid.u_re", "grid.u_im", "vsc1.u_q")
+
+
+def test_output_pattern_matching_nothing_names_the_line(tmp_path):
+    text = CASE_A.replace("[simulation]\nstop = 1.0\n", '[simulation]\nstop = 1.0\n\n'
+                          '[simulation.output]\nvariables = ["*.fpll"]\n')
+    message = problems(tmp_path, text=text)
+    written = (tmp_path / "case.toml").read_text().splitlines()
+    line = written.index('variables = ["*.fpll"]') + 1
+    assert message.startswith(f"{tmp_path / 'case.toml'}:{line}: output pattern '*.fpll' matches "
+                              "no output")
