@@ -124,3 +124,27 @@ def test_feeder_errors_name_the_line(tmp_path):
         load(write(tmp_path, text))
     with pytest.raises(UserError, match=r"feeders\[0\]\('F1'\)\.count"):
         load(write(tmp_path, PLANT.replace("count = 3", "count = 0")))
+
+
+def test_large_plant_records_the_plant_signals(tmp_path):
+    from pathlib import Path
+
+    from harness.scenario.powersystem import LARGE_PLANT, PLANT_INTERVAL, PLANT_SIGNALS, \
+        compile_scenario
+    text = PLANT.replace("count = 3", f"count = {LARGE_PLANT}")
+    compiled = compile_scenario(load(write(tmp_path, text)), network_fmu=Path("net.fmu"))
+    opts = compiled.system.options
+    n = LARGE_PLANT + 3
+    assert compiled.default_outputs and len(opts.outputs) == 2 + n * len(PLANT_SIGNALS)
+    assert opts.outputs[:3] == ("grid.u_re", "grid.u_im", "bess.f_pll")
+    assert opts.output_interval == PLANT_INTERVAL
+    assert any(f"plant of {n} converters" in note for note in compiled.notes)
+    # what the scenario says wins
+    text += '\n[simulation.output]\ninterval = 1e-4\nvariables = ["*.f_pll"]\n'
+    compiled = compile_scenario(load(write(tmp_path, text)), network_fmu=Path("net.fmu"))
+    assert not compiled.default_outputs
+    assert compiled.system.options.outputs == ("*.f_pll",)
+    assert compiled.system.options.output_interval == 1e-4
+    # below the threshold: every output, every step, as before
+    compiled = compile_scenario(load(write(tmp_path, PLANT)), network_fmu=Path("net.fmu"))
+    assert compiled.system.options.outputs == () and compiled.system.options.output_interval is None
