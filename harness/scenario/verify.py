@@ -12,6 +12,7 @@ import re
 import zipfile
 from xml.etree import ElementTree
 from pathlib import Path
+from types import SimpleNamespace
 
 from fmpy.model_description import read_model_description
 
@@ -80,8 +81,14 @@ class _Context:
             self.loc[c.name] = ("converters", i)
         for i, c in enumerate(sc.components):
             self.loc[c.name] = ("components", i)
-        self.units = {c.name: c.units for c in sc.converters}
-        self.explicit_ports = {c.name: c.ports for c in sc.converters}
+        converters = list(sc.converters)
+        for j, f in enumerate(sc.feeders):
+            for k in range(1, f.count + 1):
+                self.loc[f"{f.name}_{k}"] = ("feeders", j, "converter")
+                converters.append(SimpleNamespace(name=f"{f.name}_{k}", units=f.converter.units,
+                                                  ports=f.converter.ports))
+        self.units = {c.name: c.units for c in converters}
+        self.explicit_ports = {c.name: c.ports for c in converters}
         self.explicit_ports.update({c.name: c.ports for c in sc.components})
 
     def at(self, *loc) -> str:
