@@ -186,6 +186,10 @@ def run_section(folder: Path, report_dir: Path, level: int = 2, title: str | Non
     note = None
     if not verdicts and summary.get("status") != "failed":
         verdicts, note = _recompute_verdicts(folder, summary)
+    plant = summary.get("plant")
+    if plant and plant.get("converters", 0) > 2:
+        from harness.analysis.plant import describe_plant
+        lines += [f"{h}# Plant", ""] + [f"- {line.strip()}" for line in describe_plant(plant)] + [""]
     t2 = table_ii(verdicts or {})
     if t2:
         lines += [f"{h}# Offset terms (paper Table II)", ""] + t2 + [""]

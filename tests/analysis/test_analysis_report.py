@@ -84,3 +84,25 @@ def test_failed_run_is_reported_with_its_error(tmp_path):
     text = out.read_text()
     assert "status **failed**" in text
     assert "The run failed: vsc1: fmi2DoStep failed at t = 0.3 s" in text
+
+
+def test_report_of_a_plant_has_its_summary(tmp_path):
+    from harness.analysis.plant import plant_summary
+    import dataclasses
+    from harness.powersystem import ConverterData
+
+    folder = tmp_path / "plant"
+    v = _case_b_ffc_folder(folder)
+    # three converters: the third a copy of vsc2's verdicts, slipping in the fault
+    system = dataclasses.replace(case_b(5), conv_bus=(1, 2, 2), zt=case_b().zt + case_b().zt[1:],
+                                 converters=case_b().converters + (ConverterData("vsc3", 0.5, -0.5j),))
+    v["vsc3"] = json.loads(json.dumps(v["vsc2"]))
+    v["vsc3"]["fault"].update(verdict=verdicts.LOSS_OF_SYNCHRONISM, slips=2, resync_time_s=None)
+    summary = json.loads((folder / "summary.json").read_text())
+    summary.update(verdicts=v, plant=plant_summary(v, system))
+    (folder / "summary.json").write_text(json.dumps(summary))
+    text = "\n".join(report.run_section(folder, tmp_path))
+    plant = text.split("### Plant\n\n")[1].split("\n\n")[0].splitlines()
+    assert plant[0] == "- plant: 3 converters"
+    assert plant[1] == "- during the fault: 2 synchronized, 1 loss of synchronism"
+    assert "- most slips: vsc3 2" in plant
