@@ -143,8 +143,10 @@ def plant_overview_figure(df: pd.DataFrame, converters: Sequence[str], out: Path
     re, im = _col(df, "grid.u_re"), _col(df, "grid.u_im")
     if re is not None and im is not None:
         axes[0].plot(t, np.hypot(re, im), "k--", lw=0.8, label="GCP")
-    if axes[0].lines:
-        axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    handles, labels = axes[0].get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 6),
+                   fontsize=8, frameon=False)
     strip = axes[3]
     f = _stack(df, converters, "f_pll")
     if f is not None:
@@ -154,13 +156,16 @@ def plant_overview_figure(df: pd.DataFrame, converters: Sequence[str], out: Path
         image = strip.imshow(dev, aspect="auto", interpolation="nearest", cmap="RdBu_r",
                              vmin=-lim, vmax=lim, origin="upper",
                              extent=(t[0], t[-1], dev.shape[0] + 0.5, 0.5))
-        fig.colorbar(image, ax=strip, label="f_pll - f_grid (Hz)", pad=0.01)
+        # beside the whole column, so that all four panels keep one width and one time axis
+        fig.colorbar(image, ax=list(axes), label="f_pll - f_grid (Hz)", pad=0.01, shrink=0.27,
+                     anchor=(0.0, 0.0), aspect=12)
         strip.set_ylabel("converter (network order)")
         if fault is not None:
             for x in fault:
                 strip.axvline(x, color="k", lw=0.6, ls=":")
     strip.set_xlabel("time (s)")
     fig.suptitle(title or "overview", fontsize=10)
+    fig.align_ylabels(axes)
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
