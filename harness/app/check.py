@@ -23,7 +23,7 @@ CONVERTER_REQUIRED_PARAMETERS = ("id_normal", "iq_normal", "id_fault", "iq_fault
 CONVERTER_OPTIONAL_PARAMETERS = ("kp", "ki", "sync_method", "delta0", "I_max", "f_nom", "x0")
 GRID_PARAMETERS = ("U_pre", "R", "X", "t_fault", "t_clear", "U_fault", "phase_jump", "Z_change",
                    "R_fault", "X_fault", "df")
-NETWORK_PARAMETERS = ("parent", "Rb", "Xb", "Rt", "Xt")
+NETWORK_PARAMETERS = ("Rb", "Xb", "Rt", "Xt")      # the topology is structural (fixed at export)
 
 
 def add_arguments(parser) -> None:
@@ -217,7 +217,7 @@ def _check_parameters(report, role, ports, variables) -> None:
                    if not have(f"{p}[{k}]")]
         (report.fail if missing else report.ok)(
             ("parameters missing: " + ", ".join(missing)) if missing
-            else f"parameters found: parent, Rb, Xb, Rt, Xt for N = {n}")
+            else f"parameters found: Rb, Xb, Rt, Xt for N = {n}")
 
 
 def _smoke(report, path, md, role, mapped, variables, ports, v_base, i_base) -> None:

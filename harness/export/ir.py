@@ -239,8 +239,9 @@ class FlatModel:
     #: asserts checked after every evaluation of the equations
     asserts: list[Assert]
     functions: list[Function]
-    #: output name -> input names it depends on directly (exact, from the expression graph)
-    output_dependencies: dict[str, list[str]]
+    #: output name -> input names it depends on directly (exact, from the expression graph);
+    #: None: it may depend on every input (FMI 2.0 default: no `dependencies` attribute)
+    output_dependencies: dict[str, list[str] | None]
     #: default of the FMU's maximum internal RK4 step (model annotation)
     max_step: float = 1e-4
     default_experiment: dict[str, float] = field(default_factory=dict)  # startTime, stopTime, stepSize

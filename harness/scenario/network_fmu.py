@@ -1,15 +1,18 @@
-"""The CollectorNetwork(N) FMU for a topology: the committed one, or an export cached on demand.
+"""The CollectorNetwork FMU for a topology: the committed one, or an export cached on demand.
 
-N is structural (one FMU per N). For an N without a committed `fmus/CollectorNetwork_N{N}.fmu`
-the model is exported from the Modelica sources into `$GRIDSYNC_CACHE` (default
-`~/.cache/gridsync`), in a file keyed by the sha256 of the sources and N, so a changed model
-is re-exported and an unchanged one is reused.
+The topology is structural (`M`, `N`, `bus_parent`, `conv_bus` are fixed at export, so that the
+exported C is O(M + N)): one FMU per topology. `fmus/manifest.toml` says which topologies are
+committed (Case A: one bus, one converter; Case B: two buses in a chain, one converter each).
+Any other topology is exported from the Modelica sources into `$GRIDSYNC_CACHE` (default
+`~/.cache/gridsync`), in a file keyed by the sha256 of the sources and of the topology, so a
+changed model is re-exported and an unchanged one is reused.
 """
 from __future__ import annotations
 
 import hashlib
 import os
 import shutil
+from collections.abc import Sequence
 from pathlib import Path
 
 from harness.cbuild import cache_folder
@@ -18,9 +21,11 @@ from harness.scenario import reference as ref
 
 MODEL = "GridSync.CollectorNetwork"
 
+Topology = tuple[tuple[int, ...], tuple[int, ...]]
+
 
 class NetworkExportError(UserError):
-    """The collector-network FMU for this N cannot be made."""
+    """The collector-network FMU for this topology cannot be made."""
 
 
 def sources_hash(folder: Path) -> str:
@@ -35,39 +40,98 @@ def sources_hash(folder: Path) -> str:
     return digest.hexdigest()
 
 
-def cached_path(n: int, source: Path) -> Path:
-    return cache_folder() / f"CollectorNetwork_N{n}-{sources_hash(source)[:16]}.fmu"
+def topology(bus_parent: Sequence[int], conv_bus: Sequence[int]) -> Topology:
+    """The checked topology: `bus_parent[m-1] < m` (0 = grid-connection point), `conv_bus[k-1]`
+    a bus 1..M. A `NetworkExportError` says which entry is wrong."""
+    parents, buses = tuple(int(p) for p in bus_parent), tuple(int(b) for b in conv_bus)
+    if not parents:
+        raise NetworkExportError("a collector network needs at least one bus")
+    for m, p in enumerate(parents, start=1):
+        if not 0 <= p < m:
+            raise NetworkExportError(f"bus_parent[{m}] = {p}: a bus hangs from the grid-connection "
+                                     f"point (0) or from a bus numbered before it (1..{m - 1})")
+    for k, b in enumerate(buses, start=1):
+        if not 1 <= b <= len(parents):
+            raise NetworkExportError(f"conv_bus[{k}] = {b}: converters sit on buses 1..{len(parents)}")
+    return parents, buses
 
 
-def network_fmu_for(n: int, *, export_missing: bool = True,
+def overrides(topo: Topology) -> dict[str, str]:
+    """The export's structural parameters (`cosim export --set`)."""
+    parents, buses = topo
+    return {"M": str(len(parents)), "N": str(len(buses)),
+            "bus_parent": "{" + ", ".join(map(str, parents)) + "}",
+            "conv_bus": "{" + ", ".join(map(str, buses)) + "}"}
+
+
+def topology_key(topo: Topology) -> str:
+    return hashlib.sha256(repr(topo).encode()).hexdigest()[:12]
+
+
+def cached_path(topo: Topology, source: Path) -> Path:
+    parents, buses = topo
+    return cache_folder() / (f"CollectorNetwork_M{len(parents)}_N{len(buses)}-{topology_key(topo)}-"
+                             f"{sources_hash(source)[:16]}.fmu")
+
+
+def committed_fmu(topo: Topology, folder: Path | None = None) -> Path | None:
+    """The FMU `fmus/manifest.toml` lists for exactly this topology (None if there is none)."""
+    import tomllib
+
+    folder = folder or ref.fmu_folder()
+    manifest = folder / "manifest.toml"
+    try:
+        entries = tomllib.loads(manifest.read_text(encoding="utf-8")).get("fmu", [])
+    except (OSError, tomllib.TOMLDecodeError):
+        return None
+    for entry in entries:
+        if entry.get("model") != MODEL:
+            continue
+        opts = entry.get("options", {})
+        m, n = int(opts.get("M", 1)), int(opts.get("N", 1))
+        listed = (tuple(opts.get("bus_parent", [0] * m)), tuple(opts.get("conv_bus", [1] * n)))
+        if listed == topo and (folder / entry["file"]).is_file():
+            return folder / entry["file"]
+    return None
+
+
+def network_fmu_for(bus_parent: Sequence[int], conv_bus: Sequence[int], *,
+                    export_missing: bool = True,
                     source: Path | None = None) -> tuple[Path, str | None]:
-    """(path, note): the committed FMU for N, else the cached/exported one (note says which)."""
-    committed = ref.fmu_folder() / f"CollectorNetwork_N{n}.fmu"
-    if committed.is_file() or not export_missing:
+    """(path, note): the committed FMU for this topology, else the cached or freshly exported
+    one (the note says which)."""
+    topo = topology(bus_parent, conv_bus)
+    committed = committed_fmu(topo)
+    if committed is not None:
         return committed, None
+    m, n = len(topo[0]), len(topo[1])
+    if not export_missing:
+        raise NetworkExportError(f"no committed CollectorNetwork FMU for this topology (M = {m} buses, "
+                                 f"N = {n} converters) and on-demand export is off")
     source = source or ref.modelica_folder()
     if not source.is_dir():
         raise NetworkExportError(
-            f"no committed {committed.name} for a topology with {n} converters, and no Modelica "
-            f"sources at {source} to export one from (set GRIDSYNC_MODELICA)")
-    target = cached_path(n, source)
+            f"no committed CollectorNetwork FMU for this topology (M = {m} buses, N = {n} converters), "
+            f"and no Modelica sources at {source} to export one from (set GRIDSYNC_MODELICA)")
+    target = cached_path(topo, source)
     if target.is_file():
         return target, f"network: cached export {target}"
-    return export_network(n, source, target), f"network: exported N = {n} to {target}"
+    return export_network(topo, source, target), f"network: exported M = {m}, N = {n} to {target}"
 
 
-def export_network(n: int, source: Path, target: Path) -> Path:
+def export_network(topo: Topology, source: Path, target: Path) -> Path:
     if not any(shutil.which(cc) for cc in (os.environ.get("CC") or "cc", "gcc", "clang")):
+        sets = " ".join(f'--set "{k}={v}"' for k, v in overrides(topo).items())
         raise NetworkExportError(
-            f"a topology with {n} converters needs CollectorNetwork_N{n}.fmu, which is exported "
-            "on demand, but no C compiler (cc, gcc or clang) is on PATH; install one or commit "
-            f"the FMU (cosim export {source} --model {MODEL} --set N={n})")
+            f"this topology (M = {len(topo[0])}, N = {len(topo[1])}) needs a CollectorNetwork FMU, "
+            "which is exported on demand, but no C compiler (cc, gcc or clang) is on PATH; install "
+            f"one or export it elsewhere (cosim export {source} --model {MODEL} {sets})")
     from harness.export.pipeline import export
 
     target.parent.mkdir(parents=True, exist_ok=True)
     partial = target.with_suffix(f".{os.getpid()}.part.fmu")
     try:
-        produced = export(str(source), MODEL, partial, overrides={"N": str(n)})
+        produced = export(str(source), MODEL, partial, overrides=overrides(topo))
         if produced is not None and Path(produced).resolve() != partial.resolve():
             shutil.move(str(produced), partial)
         os.replace(partial, target)             # atomic: a concurrent run never sees half a file

@@ -293,7 +293,9 @@ def compile_scenario(loaded: LoadedScenario, *, network_fmu: Path | None = None,
             net_path = resolve(folder, sc.network.fmu, Path())
         else:
             from harness.scenario.network_fmu import network_fmu_for
-            net_path, note = network_fmu_for(n, export_missing=export_missing)
+            # node k of the tree is bus k and hosts converter k
+            net_path, note = network_fmu_for(power.parent, range(1, n + 1),
+                                             export_missing=export_missing)
             if note:
                 notes.append(note)
         components.append(Component("grid", resolve(folder, sc.grid.fmu, ref.fmu_folder() / "Grid.fmu"),
@@ -371,7 +373,6 @@ def network_parameters(power: PowerSystem, extra: dict) -> dict:
     N = ref.NETWORK
     params: dict = {}
     for k in range(1, power.n + 1):
-        params[f"{N['parent']}[{k}]"] = power.parent[k - 1]
         params[f"{N['rb']}[{k}]"] = power.zb[k - 1].real
         params[f"{N['xb']}[{k}]"] = power.zb[k - 1].imag
         params[f"{N['rt']}[{k}]"] = power.zt[k - 1].real

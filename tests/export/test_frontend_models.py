@@ -219,11 +219,18 @@ def test_gridsync_collector_network(model, N):
     root = Path(__file__).parents[2] / "modelica" / "GridSync"
     if not root.is_dir():
         pytest.skip("GridSync models not present")
-    m = load_model(root, model, {"N": N, "parent": "{0, 1, 2, 2, 1}"})
-    assert m.variable("N").start == 5
+    m = load_model(root, model, {"M": "4", "N": N, "bus_parent": "{0, 1, 2, 2}",
+                                 "conv_bus": "{2, 3, 3, 4, 4}"})
+    assert m.variable("N").start == 5 and m.variable("M").start == 4
     assert len([v for v in m.variables if v.causality == "input"]) == 2 + 2 * 5
-    # i0_re is the sum of the real parts of the currents only
+    # i0_re is the sum of the real parts of the currents only (listed exactly); the voltages
+    # are declared on every input (None: the FMI 2.0 default)
     assert m.output_dependencies["i0_re"] == [f"i_re[{k}]" for k in range(1, 6)]
+    assert m.output_dependencies["u_re[3]"] is None and m.output_dependencies["ub_im[4]"] is None
+    # the topology is structural: the sweeps are straight-line code, O(M + N)
+    (sweep,) = [b for b in m.equations if isinstance(b, ir.AlgorithmBlock)]
+    assert not any(isinstance(st, ir.If) for st in sweep.statements)
+    assert len(sweep.statements) == 2 * 4 + 2 * 5 + 2 + 2 * 4
 
 
 def test_function_binding_first_and_callees_first():

@@ -192,8 +192,8 @@ def test_three_converters_export_their_network(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("GRIDSYNC_CACHE", str(tmp_path / "cache"))
     status, err = cosim(capsys, "run", write(tmp_path, THREE), "--out", tmp_path / "o")
     assert status == 0, err
-    assert "network: exported N = 3" in err
-    (cached,) = (tmp_path / "cache").glob("CollectorNetwork_N3-*.fmu")
+    assert "network: exported M = 3, N = 3" in err
+    (cached,) = (tmp_path / "cache").glob("CollectorNetwork_M3_N3-*.fmu")
     df = pd.read_csv(tmp_path / "o" / "results.csv")
     # no fault: the steady-state start through the exported network holds (u_q = 0 throughout)
     for k in (1, 2, 3):

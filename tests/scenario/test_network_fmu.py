@@ -1,4 +1,5 @@
-"""On-demand export of CollectorNetwork(N) into a cache keyed by the sources' hash and N."""
+"""The CollectorNetwork FMU of a topology: the committed one (from fmus/manifest.toml), else an
+on-demand export cached under a name keyed by the sources' hash and the topology."""
 import sys
 import types
 from pathlib import Path
@@ -6,13 +7,27 @@ from pathlib import Path
 import pytest
 
 from harness.errors import UserError
-from harness.scenario.network_fmu import network_fmu_for, sources_hash
+from harness.scenario.network_fmu import network_fmu_for, sources_hash, topology
+
+MANIFEST = """
+[[fmu]]
+file = "Grid.fmu"
+model = "GridSync.Grid"
+source = "../modelica/GridSync"
+
+[[fmu]]
+file = "CollectorNetwork_N2.fmu"
+model = "GridSync.CollectorNetwork"
+source = "../modelica/GridSync"
+options = { M = 2, N = 2, bus_parent = [0, 1], conv_bus = [1, 2], Rb = [0.1, 0.2] }
+"""
 
 
 @pytest.fixture
 def env(tmp_path, monkeypatch):
     fmus = tmp_path / "fmus"
     fmus.mkdir()
+    (fmus / "manifest.toml").write_text(MANIFEST)
     source = tmp_path / "GridSync"
     source.mkdir()
     (source / "CollectorNetwork.mo").write_text("model CollectorNetwork end CollectorNetwork;\n")
@@ -23,7 +38,7 @@ def env(tmp_path, monkeypatch):
 
     def export(src, model, out, overrides=None):
         calls.append((Path(src), model, dict(overrides)))
-        Path(out).write_bytes(b"fmu for N=" + overrides["N"].encode())
+        Path(out).write_bytes(b"fmu for " + overrides["conv_bus"].encode())
         return Path(out)
 
     fake = types.ModuleType("harness.export.pipeline")
@@ -32,25 +47,33 @@ def env(tmp_path, monkeypatch):
     return fmus, source, calls
 
 
-def test_committed_fmu_is_used(env):
+def test_committed_fmu_of_exactly_that_topology_is_used(env):
     fmus, _, calls = env
     (fmus / "CollectorNetwork_N2.fmu").write_bytes(b"committed")
-    assert network_fmu_for(2) == (fmus / "CollectorNetwork_N2.fmu", None)
+    assert network_fmu_for([0, 1], [1, 2]) == (fmus / "CollectorNetwork_N2.fmu", None)
     assert calls == []
+    # same sizes, other topology (both buses on the GCP): not the committed one
+    path, note = network_fmu_for([0, 0], [1, 2])
+    assert path.parent.name == "cache" and "exported M = 2, N = 2" in note and len(calls) == 1
 
 
-def test_missing_n_is_exported_once_and_cached(env, tmp_path):
+def test_missing_topology_is_exported_once_and_cached(env, tmp_path):
     _, source, calls = env
-    path, note = network_fmu_for(7)
+    parent, conv = [0, 1, 1], [2, 2, 3, 3]           # a junction bus 1, two converters per bus
+    path, note = network_fmu_for(parent, conv)
     assert path.parent == tmp_path / "cache"
-    assert path.name == f"CollectorNetwork_N7-{sources_hash(source)[:16]}.fmu"
-    assert path.read_bytes() == b"fmu for N=7" and "exported N = 7" in note
-    assert calls == [(source, "GridSync.CollectorNetwork", {"N": "7"})]
-    again, note = network_fmu_for(7)
+    assert path.name.startswith("CollectorNetwork_M3_N4-")
+    assert path.name.endswith(f"-{sources_hash(source)[:16]}.fmu")
+    assert path.read_bytes() == b"fmu for {2, 2, 3, 3}" and "exported M = 3, N = 4" in note
+    assert calls == [(source, "GridSync.CollectorNetwork",
+                      {"M": "3", "N": "4", "bus_parent": "{0, 1, 1}", "conv_bus": "{2, 2, 3, 3}"})]
+    again, note = network_fmu_for(parent, conv)
     assert again == path and "cached" in note and len(calls) == 1
+    other, _ = network_fmu_for([0, 1, 2], conv)          # another topology, another file
+    assert other != path and len(calls) == 2
     (source / "CollectorNetwork.mo").write_text("model CollectorNetwork Real x; end CollectorNetwork;\n")
-    changed, _ = network_fmu_for(7)
-    assert changed != path and len(calls) == 2          # a changed model is exported anew
+    changed, _ = network_fmu_for(parent, conv)
+    assert changed != path and len(calls) == 3          # a changed model is exported anew
     assert not list((tmp_path / "cache").glob("*.part.fmu"))
 
 
@@ -63,14 +86,26 @@ def test_hash_covers_names_and_contents(tmp_path):
     assert len({h1, h2, sources_hash(tmp_path)}) == 3
 
 
+@pytest.mark.parametrize("parent, conv, message", [
+    ([0, 2], [1], r"bus_parent\[2\] = 2: a bus hangs from the grid-connection point \(0\) or from a bus "
+                  r"numbered before it \(1..1\)"),
+    ([0], [1, 2], r"conv_bus\[2\] = 2: converters sit on buses 1..1"),
+    ([], [], "at least one bus"),
+])
+def test_bad_topology_names_the_entry(parent, conv, message):
+    with pytest.raises(UserError, match=message):
+        topology(parent, conv)
+
+
 def test_no_compiler_is_a_clear_error(env, monkeypatch):
     monkeypatch.setenv("PATH", "")
     monkeypatch.delenv("CC", raising=False)
-    with pytest.raises(UserError, match="no C compiler .* on PATH.*--set N=3"):
-        network_fmu_for(3)
+    with pytest.raises(UserError, match=r'no C compiler .* on PATH.*--set "conv_bus=\{1, 1, 1\}"'):
+        network_fmu_for([0], [1, 1, 1])
 
 
 def test_no_sources(env, monkeypatch, tmp_path):
     monkeypatch.setenv("GRIDSYNC_MODELICA", str(tmp_path / "nowhere"))
-    with pytest.raises(UserError, match="no committed CollectorNetwork_N3.fmu .* no Modelica sources"):
-        network_fmu_for(3)
+    with pytest.raises(UserError, match=r"no committed CollectorNetwork FMU for this topology "
+                                        r"\(M = 1 buses, N = 3 converters\), and no Modelica sources"):
+        network_fmu_for([0], [1, 1, 1])

@@ -168,7 +168,8 @@ def test_system_of_case_b(tmp_path):
     assert ("network.i0_re", "grid.i_re") in edges and ("grid.u_im", "network.u0_im") in edges
     assert len(edges) == 12
     net = system.components[1].parameters
-    assert net["parent[2]"] == 1 and net["Xt[2]"] == pytest.approx(0.1, rel=REL)
+    # the topology (node 2 behind node 1) is structural, in the FMU; only impedances are set
+    assert "parent[2]" not in net and net["Xt[2]"] == pytest.approx(0.1, rel=REL)
     grid = system.components[0].parameters
     assert (grid["t_fault"], grid["t_clear"], grid["U_fault"], grid["Z_change"]) == \
         (0.2, 0.7, 0.05, False)

@@ -1,62 +1,17 @@
 """FlatModel -> the model-specific C file (`model.c`) the GridSync runtime is compiled with."""
 from __future__ import annotations
 
-import math
-
-from harness.export.ir import (BUILTINS, AlgorithmBlock, Assert, Assign, Binary, Block, Call, Const,
+from harness.export.ir import (AlgorithmBlock, Assert, Assign, Binary, Block, Call, Const,
                                Equation, Expr, FlatModel, Function, IfExpr, IndexedRef, Initial, Pre, Ref,
                                Reinit, Sample, Stmt, Time, Unary)
 
+from .c_syntax import ARRAYS, BINARY_C, BUILTIN_C, C_TYPES, c_number, c_string
+from .c_syntax import comment as _comment
 from .control_flow import c_ident, control_flow
 from .derivatives import Differentiator
 from .variables import ModelError, VariableTable
 
 GUID_PLACEHOLDER = "@GUID@"
-
-_C_TYPES = {"Real": "double", "Integer": "int", "Boolean": "int"}
-_ARRAYS = {"Real": "r", "Integer": "i", "Boolean": "b"}
-#: Modelica built-in -> (C function, number of arguments)
-_BUILTIN_C = {
-    "sin": ("sin", 1), "cos": ("cos", 1), "tan": ("tan", 1), "asin": ("asin", 1), "acos": ("acos", 1),
-    "atan": ("atan", 1), "atan2": ("atan2", 2), "sinh": ("sinh", 1), "cosh": ("cosh", 1),
-    "tanh": ("tanh", 1), "sqrt": ("sqrt", 1), "exp": ("exp", 1), "log": ("log", 1), "log10": ("log10", 1),
-    "abs": ("fabs", 1), "sign": ("gs_sign", 1), "min": ("fmin", 2), "max": ("fmax", 2),
-    "floor": ("floor", 1), "ceil": ("ceil", 1), "integer": ("floor", 1), "mod": ("gs_mod", 2),
-    "rem": ("gs_rem", 2), "div": ("gs_div", 2),
-}
-assert set(_BUILTIN_C) == set(BUILTINS)
-_BINARY_C = {"+": "+", "-": "-", "*": "*", "<": "<", "<=": "<=", ">": ">", ">=": ">=", "==": "==",
-             "<>": "!=", "and": "&&", "or": "||"}
-
-
-def c_string(text: str) -> str:
-    """A C string literal for `text` (printable ASCII kept, everything else escaped)."""
-    out = []
-    for ch in text.encode("utf-8"):
-        c = chr(ch)
-        if c in '"\\':
-            out.append("\\" + c)
-        elif 32 <= ch < 127 and c != "?":   # '?' escaped against trigraphs
-            out.append(c)
-        else:
-            out.append(f"\\{ch:03o}")
-    return '"' + "".join(out) + '"'
-
-
-def c_number(value: float | int | bool) -> str:
-    if isinstance(value, bool):
-        return "1" if value else "0"
-    if isinstance(value, int):
-        return str(value)
-    value = float(value)
-    if math.isnan(value):
-        return "NAN"
-    if math.isinf(value):
-        return "HUGE_VAL" if value > 0 else "(-HUGE_VAL)"
-    text = repr(value)
-    if "e" not in text and "." not in text:
-        text += ".0"
-    return text
 
 
 class _Scope:
@@ -90,7 +45,7 @@ class _Scope:
                 return "v_" + c_ident(name)
             raise ModelError(f"{self.where}: unknown name {name!r}")
         fv = self.var(name)
-        return f"m->{_ARRAYS[fv.var.type]}[{fv.vr}]"
+        return f"m->{ARRAYS[fv.var.type]}[{fv.vr}]"
 
     def target(self, name: str) -> tuple[str, str]:
         """(C lvalue, Modelica type) of an assignment target."""
@@ -100,7 +55,7 @@ class _Scope:
             type_ = self.locals.get(name, ("Real", 0))[0]
             return "v_" + c_ident(name), type_
         fv = self.var(name)
-        return f"m->{_ARRAYS[fv.var.type]}[{fv.vr}]", fv.var.type
+        return f"m->{ARRAYS[fv.var.type]}[{fv.vr}]", fv.var.type
 
 
 class _Gen:
@@ -131,7 +86,7 @@ class _Gen:
             if s.function is not None:
                 raise ModelError(f"{s.where}: pre() is not available inside a function")
             fv = s.var(e.name)
-            return f"m->pre_{_ARRAYS[fv.var.type]}[{fv.vr}]"
+            return f"m->pre_{ARRAYS[fv.var.type]}[{fv.vr}]"
         if isinstance(e, Unary):
             if e.op == "-":
                 return f"(-{self.expr(e.arg, s)})"
@@ -144,13 +99,13 @@ class _Gen:
                 return f"((double){a} / (double){b})"
             if e.op == "^":
                 return f"pow((double){a}, (double){b})"
-            if e.op not in _BINARY_C:
+            if e.op not in BINARY_C:
                 raise ModelError(f"{s.where}: unknown binary operator {e.op!r}")
-            return f"({a} {_BINARY_C[e.op]} {b})"
+            return f"({a} {BINARY_C[e.op]} {b})"
         if isinstance(e, Call):
             args = [self.expr(a, s) for a in e.args]
-            if e.func in _BUILTIN_C:
-                cname, arity = _BUILTIN_C[e.func]
+            if e.func in BUILTIN_C:
+                cname, arity = BUILTIN_C[e.func]
                 if len(args) != arity:
                     raise ModelError(f"{s.where}: {e.func}() takes {arity} argument(s), got {len(args)}")
                 return f"{cname}({', '.join(f'(double){a}' for a in args)})"
@@ -230,25 +185,35 @@ class _Gen:
         raise ModelError(f"{s.where}: unknown statement {st!r}")
 
     def block(self, b: Block, s: _Scope, ind: str) -> list[str]:
+        return [line for part in self.block_parts(b, s, ind) for line in part]
+
+    def block_parts(self, b: Block, s: _Scope, ind: str) -> list[list[str]]:
+        """The C lines of a block in self-contained parts (a long function may be split
+        between parts); the braces around an algorithm are parts of their own."""
         if isinstance(b, Equation):
             lvalue, type_ = s.target(b.target)
             note = b.target + (f"; {b.source}" if b.source else "")
-            return [ind + self.assign(lvalue, type_, self.expr(b.value, s)) + f"  /* {_comment(note)} */"]
+            return [[ind + self.assign(lvalue, type_, self.expr(b.value, s)) + f"  /* {_comment(note)} */"]]
         if isinstance(b, AlgorithmBlock):
-            out = [f"{ind}/* algorithm: {_comment(', '.join(b.outputs))} */", f"{ind}{{"]
-            # Modelica: a discrete output starts from pre(), a continuous one from its start value
-            for name in b.outputs:
-                fv = s.var(name)
-                arr = _ARRAYS[fv.var.type]
-                if fv.discrete:
-                    out.append(f"{ind}    m->{arr}[{fv.vr}] = m->pre_{arr}[{fv.vr}];")
-                else:
-                    start = fv.var.start if fv.var.start is not None else 0.0
-                    out.append(f"{ind}    m->{arr}[{fv.vr}] = {c_number(start)};")
-            out += self.stmts(b.statements, s, ind + "    ")
-            out.append(f"{ind}}}")
-            return out
+            head = [f"{ind}/* algorithm: {_comment(', '.join(b.outputs))} */"]
+            out = self.algorithm_prologue(b, s, ind + "    ")
+            return ([head, [f"{ind}{{"]] + [[line] for line in out]
+                    + [self.stmt(st, s, ind + "    ") for st in b.statements]
+                    + [[f"{ind}}}"]])
         raise ModelError(f"{s.where}: unknown equation block {b!r}")
+
+    def algorithm_prologue(self, b: AlgorithmBlock, s: _Scope, ind: str) -> list[str]:
+        """Modelica: a discrete output starts from pre(), a continuous one from its start value."""
+        out = []
+        for name in b.outputs:
+            fv = s.var(name)
+            arr = ARRAYS[fv.var.type]
+            if fv.discrete:
+                out.append(f"{ind}m->{arr}[{fv.vr}] = m->pre_{arr}[{fv.vr}];")
+            else:
+                start = fv.var.start if fv.var.start is not None else 0.0
+                out.append(f"{ind}m->{arr}[{fv.vr}] = {c_number(start)};")
+        return out
 
     # ---- functions ----
 
@@ -256,25 +221,63 @@ class _Gen:
         s = _Scope(self.table, self.model, f)
         if not f.outputs:
             raise ModelError(f"function {f.name}: needs at least one output")
-        ret_type = _C_TYPES[f.outputs[0][1]]
-        params = ", ".join(["gs_model *m"] + [f"{_C_TYPES[t]} v_{c_ident(n)}" for n, t in f.inputs])
+        ret_type = C_TYPES[f.outputs[0][1]]
+        params = ", ".join(["gs_model *m"] + [f"{C_TYPES[t]} v_{c_ident(n)}" for n, t in f.inputs])
         proto = f"static {ret_type} fn_{c_ident(f.name)}({params})"
         body = [proto, "{"]
         for name, type_ in f.outputs:
-            body.append(f"    {_C_TYPES[type_]} v_{c_ident(name)} = 0;")
+            body.append(f"    {C_TYPES[type_]} v_{c_ident(name)} = 0;")
         for name, type_, size in f.locals:
             if size:
-                body.append(f"    {_C_TYPES[type_]} v_{c_ident(name)}[{size}] = {{0}};")
+                body.append(f"    {C_TYPES[type_]} v_{c_ident(name)}[{size}] = {{0}};")
             else:
-                body.append(f"    {_C_TYPES[type_]} v_{c_ident(name)} = 0;")
+                body.append(f"    {C_TYPES[type_]} v_{c_ident(name)} = 0;")
         body.append("    (void)m;")
         body += self.stmts(f.body, s, "    ")
         body += [f"    return v_{c_ident(f.outputs[0][0])};", "}", ""]
         return proto + ";", body
 
 
-def _comment(text: str) -> str:
-    return text.replace("*/", "* /").replace("\n", " ")
+#: a generated function longer than this is split into static parts of at most about this
+#: many lines, called in order: compilers take time super-linear in the size of a function
+#: (register allocation, alias walks), which made an unrolled network of 1000 converters take
+#: minutes to compile. Below it the code is one function, as it always was.
+CHUNK_LINES = 1000
+_BRACES = ("    {", "    }")
+_NOINLINE = ["#if defined(__GNUC__)", "#define GS_NOINLINE __attribute__((noinline))", "#else",
+             "#define GS_NOINLINE", "#endif", ""]
+
+
+def compile_flags(model_c: str) -> list[str]:
+    """Extra compiler flags for a generated `model.c`: -O1 once it had to be split into parts.
+    Such code is long straight-line loads and stores, which -O1 compiles in linear time; -O2's
+    extra passes (SLP vectorization, dead-store and alias walks) cost ten times as much there
+    and gain little. Smaller models keep the default -O2."""
+    return ["-O1"] if "GS_NOINLINE" in model_c else []
+
+
+def _chunks(parts: list[list[str]]) -> list[list[str]]:
+    """Consecutive parts packed into chunks of at most CHUNK_LINES lines (a longer part alone).
+    The braces that only group an algorithm's statements are dropped: a chunk may end inside."""
+    chunks: list[list[str]] = [[]]
+    for p in parts:
+        if len(p) == 1 and p[0] in _BRACES:
+            continue
+        if chunks[-1] and len(chunks[-1]) + len(p) > CHUNK_LINES:
+            chunks.append([])
+        chunks[-1].extend(p)
+    return chunks
+
+
+def _n_chunks(parts: list[list[str]]) -> int:
+    return len(_chunks(parts))
+
+
+def _chunked(name: str, parts: list[list[str]]) -> list[str]:
+    out = []
+    for k, lines in enumerate(_chunks(parts)):
+        out += [f"GS_NOINLINE static void {name}_part{k}(gs_model *m)", "{", *lines, "}", ""]
+    return out
 
 
 def _table(ctype: str, name: str, values: list[str]) -> list[str]:
@@ -357,9 +360,21 @@ def generate_model_c(model: FlatModel, table: VariableTable, guid: str = GUID_PL
             "};",
             ""]
 
-    def fn(name: str, comment: str, lines: list[str]) -> None:
+    chunked = []
+
+    def fn(name: str, comment: str, lines: list[str] | list[list[str]]) -> None:
+        parts = [p if isinstance(p, list) else [p] for p in lines]
+        n_lines = sum(len(p) for p in parts)
+        if n_lines > CHUNK_LINES:
+            if not chunked:
+                out.extend(_NOINLINE)
+            chunked.append(name)
+            out.extend(_chunked(name, parts))
         out.extend([f"/* {comment} */", f"void {name}(gs_model *m)", "{"])
-        out.extend(lines or ["    (void)m;"])
+        if n_lines > CHUNK_LINES:
+            out.extend(f"    {name}_part{k}(m);" for k in range(_n_chunks(parts)))
+        else:
+            out.extend([line for p in parts for line in p] or ["    (void)m;"])
         out.extend(["}", ""])
 
     starts = []
@@ -367,7 +382,7 @@ def generate_model_c(model: FlatModel, table: VariableTable, guid: str = GUID_PL
         start = v.var.start
         if start is None:
             start = {"Real": 0.0, "Integer": 0, "Boolean": False}[v.var.type]
-        starts.append(f"    m->{_ARRAYS[v.var.type]}[{v.vr}] = {c_number(start)};  /* {_comment(v.name)} */")
+        starts.append(f"    m->{ARRAYS[v.var.type]}[{v.vr}] = {c_number(start)};  /* {_comment(v.name)} */")
     fn("gs_model_start_values", "start values", starts)
 
     params = []
@@ -375,7 +390,7 @@ def generate_model_c(model: FlatModel, table: VariableTable, guid: str = GUID_PL
         fv = scope.var(name)
         if fv.var.binding is None:
             raise ModelError(f"model {model.name}: {name!r} is in parameter_order but has no binding")
-        params.append("    " + g.assign(f"m->{_ARRAYS[fv.var.type]}[{fv.vr}]", fv.var.type,
+        params.append("    " + g.assign(f"m->{ARRAYS[fv.var.type]}[{fv.vr}]", fv.var.type,
                                         g.expr(fv.var.binding, scope)) + f"  /* {_comment(name)} */")
     for k, smp in enumerate(model.samples):
         if smp.index != k:
@@ -386,12 +401,12 @@ def generate_model_c(model: FlatModel, table: VariableTable, guid: str = GUID_PL
 
     eqs = []
     for b in model.equations:
-        eqs += g.block(b, scope, "    ")
+        eqs += g.block_parts(b, scope, "    ")
     fn("gs_model_equations", "the sorted continuous-time equations", eqs)
 
     deqs = []
     for b in model.equations:
-        deqs += dg.block(b, scope, "    ")
+        deqs += dg.block_parts(b, scope, "    ")
     fn("gs_model_output_derivatives", "d/dt of the sorted equations into m->dr (states and inputs "
        "seeded by the runtime)", deqs)
 

@@ -12,11 +12,13 @@ __all__ = ["CFLAGS", "CompileError", "CompilerNotFound", "INSTALL_HINT", "compil
 CFLAGS = SHARED_FLAGS
 
 
-def compile_shared(build_dir: Path, sources: list[str], output: str) -> str:
+def compile_shared(build_dir: Path, sources: list[str], output: str,
+                   extra_flags: list[str] | tuple[str, ...] = ()) -> str:
     """Compile `sources` (names relative to `build_dir`) to `build_dir/output`.
 
     Runs inside `build_dir` with relative names so that no absolute path ends up
-    in the binary. Returns the compiler's warnings (empty when clean).
+    in the binary. `extra_flags` come after the defaults (a later -O wins). Returns the
+    compiler's warnings (empty when clean).
     """
-    return run_compiler(find_compiler() + list(CFLAGS) + ["-o", output] + list(sources) + ["-lm"],
-                        build_dir)
+    return run_compiler(find_compiler() + list(CFLAGS) + list(extra_flags) + ["-o", output]
+                        + list(sources) + ["-lm"], build_dir)

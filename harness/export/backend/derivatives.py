@@ -14,6 +14,8 @@ from harness.export.ir import (AlgorithmBlock, Assert, Assign, Binary, Call, Con
                                Function, IfExpr, IndexedRef, Initial, Pre, Ref, Reinit, Sample, Stmt, Time,
                                Unary)
 
+from .c_syntax import BUILTIN_C, C_TYPES
+from .c_syntax import comment as _comment
 from .control_flow import c_ident, control_flow
 from .variables import ModelError
 
@@ -114,13 +116,12 @@ class Differentiator:
         raise ModelError(f"{s.where}: unknown expression {e!r}")
 
     def call(self, e: Call, s) -> str:
-        from .codegen import _BUILTIN_C
         val = self.gen.expr
         ds = [self.expr(a, s) for a in e.args]
         xs = [_d(val(a, s)) for a in e.args]
         f = e.func
-        if f in _BUILTIN_C:
-            arity = _BUILTIN_C[f][1]
+        if f in BUILTIN_C:
+            arity = BUILTIN_C[f][1]
             if len(ds) != arity:
                 raise ModelError(f"{s.where}: {f}() takes {arity} argument(s), got {len(ds)}")
             if all(d == ZERO for d in ds) or f in ("sign", "floor", "ceil", "integer", "div"):
@@ -199,24 +200,29 @@ class Differentiator:
         raise ModelError(f"{s.where}: unknown statement {st!r}")
 
     def block(self, b, s, ind: str) -> list[str]:
+        return [line for part in self.block_parts(b, s, ind) for line in part]
+
+    def block_parts(self, b, s, ind: str) -> list[list[str]]:
+        """Like `codegen._Gen.block_parts`: self-contained parts of the block's lines."""
         g = self.gen
         if isinstance(b, Equation):
             d = self.dref(b.target, s)
             if d == ZERO:
                 return []
-            return [f"{ind}{d} = {self.expr(b.value, s)};  /* d/dt {_comment(b.target)} */"]
+            return [[f"{ind}{d} = {self.expr(b.value, s)};  /* d/dt {_comment(b.target)} */"]]
         if isinstance(b, AlgorithmBlock):
             # run the algorithm again (same values) with the derivatives alongside
-            out = [f"{ind}/* algorithm: {_comment(', '.join(b.outputs))} */", f"{ind}{{"]
+            head = [f"{ind}/* algorithm: {_comment(', '.join(b.outputs))} */"]
+            resets = []
             for name in b.outputs:
                 d = self.dref(name, s)
                 if d != ZERO:
-                    out.append(f"{ind}    {d} = 0.0;")
-            # the value block's opening lines reset the outputs (from pre() or the start value)
-            out += g.block(b, s, ind)[2:2 + len(b.outputs)]
-            out += self.stmts(b.statements, s, ind + "    ")
-            out.append(f"{ind}}}")
-            return out
+                    resets.append(f"{ind}    {d} = 0.0;")
+            # and the outputs reset as the value pass does (from pre() or the start value)
+            resets += g.algorithm_prologue(b, s, ind + "    ")
+            return ([head, [f"{ind}{{"]] + [[line] for line in resets]
+                    + [self.stmt(st, s, ind + "    ") for st in b.statements]
+                    + [[f"{ind}}}"]])
         raise ModelError(f"{s.where}: unknown equation block {b!r}")
 
     # ---- functions ----
@@ -224,20 +230,19 @@ class Differentiator:
     def function(self, f: Function, scope_factory) -> tuple[str, list[str]]:
         """`fnd_<name>(m, inputs..., d_inputs...)`: d/dt of the first output."""
         s = scope_factory(f)
-        from .codegen import _C_TYPES
-        params = ["gs_model *m"] + [f"{_C_TYPES[t]} v_{c_ident(n)}" for n, t in f.inputs] + \
+        params = ["gs_model *m"] + [f"{C_TYPES[t]} v_{c_ident(n)}" for n, t in f.inputs] + \
                  [f"double d_{c_ident(n)}" for n, _ in f.inputs]
         proto = f"static double fnd_{c_ident(f.name)}({', '.join(params)})"
         body = [proto, "{"]
         for name, type_ in f.outputs:
-            body.append(f"    {_C_TYPES[type_]} v_{c_ident(name)} = 0;")
+            body.append(f"    {C_TYPES[type_]} v_{c_ident(name)} = 0;")
             body.append(f"    double d_{c_ident(name)} = 0.0;")
         for name, type_, size in f.locals:
             if size:
-                body.append(f"    {_C_TYPES[type_]} v_{c_ident(name)}[{size}] = {{0}};")
+                body.append(f"    {C_TYPES[type_]} v_{c_ident(name)}[{size}] = {{0}};")
                 body.append(f"    double d_{c_ident(name)}[{size}] = {{0}};")
             else:
-                body.append(f"    {_C_TYPES[type_]} v_{c_ident(name)} = 0;")
+                body.append(f"    {C_TYPES[type_]} v_{c_ident(name)} = 0;")
                 body.append(f"    double d_{c_ident(name)} = 0.0;")
         body.append("    (void)m;")
         body += [f"    (void)d_{c_ident(n)};" for n, _ in f.inputs]
@@ -246,9 +251,3 @@ class Differentiator:
         body += self.stmts(f.body, s, "    ")
         body += [f"    return d_{c_ident(f.outputs[0][0])};", "}", ""]
         return proto + ";", body
-
-
-
-
-def _comment(text: str) -> str:
-    return text.replace("*/", "* /").replace("\n", " ")

@@ -39,16 +39,19 @@ def _variability(fv: FmuVariable, table: VariableTable) -> str:
     return v.variability
 
 
-def _check_dependencies(model: FlatModel, table: VariableTable) -> dict[str, list[int]]:
+def _check_dependencies(model: FlatModel, table: VariableTable) -> dict[str, list[int] | None]:
     outputs = [fv for fv in table.variables if fv.var.causality == "output"]
     missing = [fv.name for fv in outputs if fv.name not in model.output_dependencies]
     if missing:
         raise ModelError(f"model {model.name}: output_dependencies lacks the outputs {missing}")
-    deps: dict[str, list[int]] = {}
+    deps: dict[str, list[int] | None] = {}
     for out, inputs in model.output_dependencies.items():
         fv = table.by_name.get(out)
         if fv is None or fv.var.causality != "output":
             raise ModelError(f"model {model.name}: output_dependencies names {out!r}, which is not an output")
+        if inputs is None:
+            deps[out] = None
+            continue
         idx = []
         for name in inputs:
             dv = table.by_name.get(name)
@@ -137,8 +140,10 @@ def generate(model: FlatModel, table: VariableTable, guid: str = GUID_PLACEHOLDE
     if outputs:
         eo = ET.SubElement(ms, "Outputs")
         for fv in outputs:
-            ET.SubElement(eo, "Unknown", {"index": str(fv.index),
-                                          "dependencies": " ".join(str(i) for i in deps[fv.name])})
+            attrs = {"index": str(fv.index)}
+            if deps[fv.name] is not None:     # None: the FMI 2.0 default, every input
+                attrs["dependencies"] = " ".join(str(i) for i in deps[fv.name])
+            ET.SubElement(eo, "Unknown", attrs)
     ders = [fv for fv in table.variables if fv.var.derivative_of is not None]
     if ders:
         ed = ET.SubElement(ms, "Derivatives")

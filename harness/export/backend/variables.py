@@ -6,6 +6,7 @@ agree on every value reference and on which variables may be set when.
 from __future__ import annotations
 
 import re
+from collections import Counter
 from dataclasses import dataclass
 
 from harness.errors import UserError
@@ -118,7 +119,8 @@ def _initial_and_kind(v: Variable, eq_assigned: set[str], init_assigned: set[str
 
 def build_table(model: FlatModel) -> VariableTable:
     names = [v.name for v in model.variables]
-    dup = sorted({n for n in names if names.count(n) > 1})
+    counts = Counter(names)
+    dup = sorted(n for n, c in counts.items() if c > 1)
     if dup:
         raise ModelError(f"model {model.name}: duplicate variable names {dup}")
     if MAX_STEP_NAME in names:

@@ -18,6 +18,9 @@ DEFAULT_MAX_STEP = 1e-4
 #: declaration annotations (pymoca drops them; `parse.py` keeps their text)
 EVALUATE_RE = re.compile(r"\bEvaluate\s*=\s*true\b")
 TUNABLE_RE = re.compile(r"__GridSync\s*\([^)]*\btunable\s*=\s*true\b")
+#: an output declared to depend on every input: written as the FMI 2.0 default (no
+#: `dependencies` attribute) instead of its exact list
+DEPENDENCIES_RE = re.compile(r"__GridSync\s*\([^)]*\bdependencies\s*=\s*(\"[^\"]*\"|[^,)]*)")
 
 
 def _number(expr, pos, what):

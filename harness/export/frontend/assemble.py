@@ -5,7 +5,7 @@ from pymoca import ast
 
 from harness.export import ir
 
-from .annotations import TUNABLE_RE, model_annotations
+from .annotations import DEPENDENCIES_RE, TUNABLE_RE, model_annotations
 from .causalize import Candidate, match, sort_blocks, stmt_reads
 from .dependencies import output_dependencies as output_deps
 from .equations import ScalarEq
@@ -267,7 +267,11 @@ def assemble(b, col, initial, algorithms, functions) -> ir.FlatModel:
     # ---------------------------------------------------------------- dependencies
     input_order = [n for d in decls.values() for n in d.scalars() if kind[n] == "input"]
     outputs = [n for d in decls.values() if "output" in d.prefixes for n in d.scalars()]
-    output_dependencies = output_deps(blocks, kind, outputs, input_order)
+    every_input = _declared_every_input(decls)
+    output_dependencies = output_deps(blocks, kind, [o for o in outputs if o not in every_input],
+                                      input_order)
+    output_dependencies = {o: None if o in every_input else output_dependencies[o]
+                           for o in outputs}
 
     # ---------------------------------------------------------------- variables
     variables = []
@@ -321,6 +325,26 @@ def assemble(b, col, initial, algorithms, functions) -> ir.FlatModel:
         asserts=list(col.asserts), functions=functions,
         output_dependencies=output_dependencies, max_step=max_step,
         default_experiment=experiment)
+
+
+def _declared_every_input(decls) -> set[str]:
+    """Outputs declared `annotation(__GridSync(dependencies = "all"))`: they may depend on
+    every input (the FMI 2.0 default), so their exact lists are neither computed nor written.
+    The declaration only widens the exact set, so a master's ordering stays correct; it keeps
+    `modelDescription.xml` O(N) where N outputs each depend on about every one of N inputs."""
+    out: set[str] = set()
+    for d in decls.values():
+        m = DEPENDENCIES_RE.search(d.symbol.__dict__.get("_annotation", ""))
+        if m is None:
+            continue
+        if m.group(1).strip() != '"all"':
+            fail(d.pos, f"__GridSync(dependencies = {m.group(1).strip()}): the only value is "
+                        '"all" (the output may depend on every input)')
+        if "output" not in d.prefixes:
+            fail(d.pos, f"'{d.name}' is not an output; __GridSync(dependencies = \"all\") "
+                        "declares the input dependencies of an output")
+        out.update(d.scalars())
+    return out
 
 
 def _bound(attr, b):

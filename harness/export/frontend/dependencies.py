@@ -63,22 +63,48 @@ def algorithm_reads(statements) -> dict[str, set[str]]:
 
 
 def output_dependencies(blocks, kind, outputs, input_order) -> dict[str, list[str]]:
-    dep: dict[str, set[str]] = {}
+    """Output -> the inputs it reaches through the sorted blocks, in `input_order`.
 
-    def through(names):
-        s: set[str] = set()
-        for r in names:
-            if kind.get(r) == "input":
-                s.add(r)
-            elif r in dep:
-                s |= dep[r]
-        return s
+    Demand-driven from `outputs`: only the blocks they reach are analysed (an output whose
+    dependencies are declared rather than computed costs nothing), each at most once.
+    """
+    definer: dict[str, int] = {}
+    for k, blk in enumerate(blocks):
+        for t in ((blk.target,) if isinstance(blk, ir.Equation) else blk.outputs):
+            definer[t] = k
+    reads_of: dict[int, dict[str, set[str]]] = {}     # algorithm block -> per-output reads
 
-    for blk in blocks:
+    def reads(name: str) -> set[str]:
+        k = definer[name]
+        blk = blocks[k]
         if isinstance(blk, ir.Equation):
-            dep[blk.target] = through(refs(blk.value))
-        else:
-            per = algorithm_reads(blk.statements)
-            for t in blk.outputs:
-                dep[t] = through(per.get(t, set()))
-    return {o: [i for i in input_order if i in dep.get(o, set())] for o in outputs}
+            return refs(blk.value)
+        if k not in reads_of:
+            reads_of[k] = algorithm_reads(blk.statements)
+        return reads_of[k].get(name, set())
+
+    dep: dict[str, frozenset[str]] = {}
+
+    def earlier(name: str) -> list[str]:
+        """What `name` reads that an earlier block computes (a read of its own block's
+        outputs is their value before the block: no path to an input)."""
+        k = definer[name]
+        return [r for r in reads(name) if definer.get(r, k) < k]
+
+    for o in outputs:            # iterative post-order: chains of any length
+        if o in dep or o not in definer:
+            continue
+        stack = [(o, False)]
+        while stack:
+            name, ready = stack.pop()
+            if name in dep:
+                continue
+            if ready:
+                s: set[str] = {r for r in reads(name) if kind.get(r) == "input"}
+                for r in earlier(name):
+                    s |= dep[r]
+                dep[name] = frozenset(s)
+                continue
+            stack.append((name, True))
+            stack.extend((r, False) for r in earlier(name) if r not in dep)
+    return {o: [i for i in input_order if i in dep.get(o, ())] for o in outputs}

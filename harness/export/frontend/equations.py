@@ -45,12 +45,31 @@ def _message(e, pos: Pos) -> str:
     fail(pos, "assert() message must be a string literal")
 
 
-def _assert(node: ast.Function, scope: Scope, pos: Pos) -> ir.Assert:
+def _assert(node: ast.Function, scope: Scope, pos: Pos) -> ir.Assert | None:
+    """The assert, or None when its condition holds at export time."""
     if len(node.arguments) != 2:
         fail(pos, "assert(condition, \"message\") takes 2 arguments (an assertion level "
                   "is not supported: every failed assert is an error)")
     cond = Converter(scope, pos).scalar(node.arguments[0])
-    return ir.Assert(cond, _message(node.arguments[1], pos))
+    message = _message(node.arguments[1], pos)
+    try:
+        holds = evaluate(cond)
+    except NotConstant:
+        return ir.Assert(cond, message)
+    if not holds:      # reads only export-time values: fails for every instance of the FMU
+        fail(pos, f"assert fails at export time: {message[len(where(pos)):]}")
+    return None
+
+
+def _export_time_value(cond):
+    """True/False for a condition known at export time (`cond` None: the `else` branch,
+    taken whenever it is reached), None for a run-time condition."""
+    if cond is None:
+        return True
+    try:
+        return bool(evaluate(cond))
+    except NotConstant:
+        return None
 
 
 def _for_envs(node, scope: Scope, pos: Pos):
@@ -101,7 +120,9 @@ class EquationCollector:
             out.whens.append(self._when(eq, scope, pos))
         elif isinstance(eq, ast.Function):
             if eq.name == "assert":
-                out.asserts.append(_assert(eq, scope, pos))
+                a = _assert(eq, scope, pos)
+                if a is not None:
+                    out.asserts.append(a)
             elif eq.name == "reinit":
                 if not in_when:
                     fail(pos, "reinit() is only allowed inside a when-equation")
@@ -227,6 +248,8 @@ class StatementConverter:
                         str(st.right.operator) == "assert":
                     node = ast.Function(name="assert", arguments=st.right.operands)
                     a = _assert(node, scope, pos)
+                    if a is None:
+                        return []
                     self._note_reads(a.cond)
                     return [a]
                 fail(pos, "only single assignments 'v := expr;' (and assert) are "
@@ -255,13 +278,23 @@ class StatementConverter:
         if isinstance(st, ast.IfStatement):
             branches, else_ = [], ()
             for cnd, block in zip(st.conditions, st.blocks):
+                cond = None if cnd is True else c.scalar(cnd)
+                value = _export_time_value(cond)
+                # an export-time condition keeps only its branch; the others are not
+                # converted (they may index out of range, as in 'if p[k] > 0 then
+                # v[p[k]] := ...' for an Evaluate=true p)
+                if value is False:
+                    continue
                 body = self.block(block, scope)
-                if cnd is True:
+                if value is True:
+                    if not branches:
+                        return list(body)
                     else_ = body
-                else:
-                    cond = c.scalar(cnd)
-                    self._note_reads(cond)
-                    branches.append((cond, body))
+                    break
+                self._note_reads(cond)
+                branches.append((cond, body))
+            if not branches:
+                return list(else_)
             return [ir.If(tuple(branches), else_)]
         if isinstance(st, ast.ForStatement):
             if self.in_function:

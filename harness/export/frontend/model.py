@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import copy
+import re
 
 from pymoca import ast
 
@@ -30,7 +31,33 @@ def _attr(sym: ast.Symbol, name: str):
     return v
 
 
+_NUMBER = re.compile(r"[0-9]+(\.[0-9]*)?([eE][+-]?[0-9]+)?")     # Modelica: no ".5"
+
+
+def _literal(text: str):
+    """A number or a `{...}` list of numbers as pymoca would parse it; None for anything else.
+    (The parser takes about a millisecond per element: too slow for a topology of 1000 buses.)"""
+    def number(item: str):
+        item = item.strip()
+        neg = item.startswith("-")
+        body = item[1:].strip() if neg else item
+        if not _NUMBER.fullmatch(body):
+            return None
+        is_int = body.isdigit()
+        value = ast.Primary(value=int(body) if is_int else float(body))
+        return ast.Expression(operator="-", operands=[value]) if neg else value
+
+    text = text.strip()
+    if text.startswith("{") and text.endswith("}"):
+        items = [number(x) for x in text[1:-1].split(",")] if text[1:-1].strip() else [None]
+        return None if any(x is None for x in items) else ast.Array(values=items)
+    return number(text)
+
+
 def _parse_override(name: str, text: str):
+    fast = _literal(text)
+    if fast is not None:
+        return fast
     src = f"model __GridSyncSet parameter Real __v = {text}; end __GridSyncSet;"
     try:
         tree, _ = parse_text(src, f"--set {name}")
