@@ -114,14 +114,20 @@ class FmuArchive:
         self.inputs = [n for n, v in self.variables.items() if v.causality == "input"]
         self.outputs = [n for n, v in self.variables.items() if v.causality == "output"]
         # ModelStructure/Outputs: output -> inputs it depends on directly; an absent
-        # `dependencies` attribute means "may depend on every input" (FMI 2.0, 2.2.8).
-        deps: dict[str, tuple[str, ...]] = {name: tuple(self.inputs) for name in self.outputs}
+        # `dependencies` attribute means "may depend on every input" (FMI 2.0, 2.2.8). Those
+        # outputs share one tuple of every input (O(inputs) memory, not outputs x inputs) and
+        # are named in `depends_on_every_input`, so that a schedule can join them through one
+        # node instead of an edge per input and output.
+        every_input = tuple(self.inputs)
+        deps: dict[str, tuple[str, ...]] = {name: every_input for name in self.outputs}
         for unknown in md.outputs:
             name = unknown.variable.name
             if unknown.dependencies is not None:
                 deps[name] = tuple(d.name for d in unknown.dependencies
                                    if self.variables[d.name].causality == "input")
         self.output_dependencies = deps
+        self.depends_on_every_input: frozenset[str] = frozenset(
+            name for name, d in deps.items() if d is every_input)
         self.unzip_dir = Path(fmpy.extract(str(self.path)))
         # removed at close(), or when the archive is garbage collected without one
         self._cleanup = weakref.finalize(self, shutil.rmtree, str(self.unzip_dir), True)

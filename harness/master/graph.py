@@ -4,14 +4,24 @@ Nodes are (instance, variable) pairs: outputs (read with fmi2Get*) and inputs (w
 fmi2Set*). Edges: a connection source -> target, and inside an FMU input -> output where
 `ModelStructure/Outputs` says the output depends directly on that input. A topological order
 of this graph resolves a communication point without delay; a cycle is an algebraic loop.
+
+Outputs that depend on every input of their FMU (FMI 2.0: no `dependencies` attribute) are
+joined through one hub node per FMU, input -> hub -> output: 2N edges instead of N x N for a
+network of N converters. A hub is ordered as soon as it is ready and is not part of the
+schedule's blocks, so the order is the one the N x N edges would give.
+
+Everything here is O((V + E) log V): ready nodes wait in heaps, edges are deduplicated by set.
 """
 from __future__ import annotations
 
+import heapq
 from dataclasses import dataclass, field
 
 from harness.errors import UserError
 
-OUT, IN = "out", "in"
+OUT, IN, HUB = "out", "in", "hub"
+#: the variable name of a hub node (not a valid FMI variable name: no clash)
+HUB_NAME = "(every input)"
 
 
 @dataclass(frozen=True)
@@ -59,6 +69,7 @@ class VariableGraph:
     succ: dict[Node, list[Node]] = field(default_factory=dict)
     pred: dict[Node, list[Node]] = field(default_factory=dict)
     connection_edges: set[tuple[Node, Node]] = field(default_factory=set)
+    edges: set[tuple[Node, Node]] = field(default_factory=set)
 
     def add_node(self, node: Node) -> Node:
         if node not in self.index:
@@ -68,7 +79,8 @@ class VariableGraph:
 
     def _edge(self, a: Node, b: Node) -> None:
         self.add_node(a), self.add_node(b)
-        if b not in self.succ[a]:
+        if (a, b) not in self.edges:
+            self.edges.add((a, b))
             self.succ[a].append(b)
             self.pred[b].append(a)
 
@@ -78,6 +90,16 @@ class VariableGraph:
 
     def add_feedthrough(self, input_node: Node, output_node: Node) -> None:
         self._edge(input_node, output_node)
+
+    def add_every_input_feedthrough(self, inputs: list[Node], outputs: list[Node]) -> None:
+        """`outputs` depend on every one of `inputs` (all of one instance): through its hub."""
+        if not inputs or not outputs:
+            return
+        hub = self.add_node(Node(outputs[0].instance, HUB_NAME, HUB))
+        for i in inputs:
+            self._edge(i, hub)
+        for o in outputs:
+            self._edge(hub, o)
 
     # --- strongly connected components (Tarjan, iterative, deterministic) -------------------
     def components(self) -> list[list[Node]]:
@@ -127,24 +149,52 @@ class VariableGraph:
     # --- ordering -------------------------------------------------------------------------------
     def _order(self, nodes: list[Node], succ, pred) -> list[Node]:
         """Kahn's algorithm; among ready nodes prefer the same (instance, kind) as the last one,
-        then outputs before inputs, then insertion order: this batches get/set calls per FMU."""
+        then outputs before inputs, then insertion order: this batches get/set calls per FMU.
+        Hubs go first whenever ready and do not count as the last node."""
         members = set(nodes)
+        index = self.index
         indeg = {n: sum(1 for p in pred(n) if p in members) for n in nodes}
-        ready = [n for n in nodes if indeg[n] == 0]
+        groups: dict[tuple[str, str], list[tuple[int, Node]]] = {}
+        by_kind: dict[str, list[tuple[int, Node]]] = {OUT: [], IN: [], HUB: []}
+        done: set[Node] = set()
+
+        def ready(n: Node) -> None:
+            item = (index[n], n)
+            heapq.heappush(by_kind[n.kind], item)
+            if n.kind != HUB:
+                heapq.heappush(groups.setdefault((n.instance, n.kind), []), item)
+
+        def pop(heap) -> Node | None:
+            while heap:
+                _, n = heapq.heappop(heap)
+                if n not in done:
+                    return n
+            return None
+
+        for n in nodes:
+            if indeg[n] == 0:
+                ready(n)
         out: list[Node] = []
         last = None
-        while ready:
-            best = min(ready, key=lambda n: (
-                0 if last is not None and (n.instance, n.kind) == last else 1,
-                0 if n.kind == OUT else 1, self.index[n]))
-            ready.remove(best)
+        while True:
+            best = pop(by_kind[HUB])
+            if best is None and last is not None:
+                best = pop(groups.get(last, []))
+            if best is None:
+                best = pop(by_kind[OUT])
+            if best is None:
+                best = pop(by_kind[IN])
+            if best is None:
+                break
+            done.add(best)
             out.append(best)
-            last = (best.instance, best.kind)
+            if best.kind != HUB:
+                last = (best.instance, best.kind)
             for s in succ(best):
                 if s in members:
                     indeg[s] -= 1
                     if indeg[s] == 0:
-                        ready.append(s)
+                        ready(s)
         return out
 
     def _find_cycle(self, nodes: list[Node], torn: set[tuple[Node, Node]]) -> list[Node] | None:
@@ -180,14 +230,14 @@ class VariableGraph:
                 first_cycle = cycle
             edges = [(a, b) for a, b in zip(cycle, cycle[1:]) if (a, b) in self.connection_edges]
             torn.add(min(edges, key=lambda e: (self.index[e[1]], self.index[e[0]])))
-        # rotate the reported cycle to start at its first-declared variable
-        body = first_cycle[:-1]
+        # rotate the reported cycle to start at its first-declared variable; hubs stay hidden
+        body = [n for n in first_cycle[:-1] if n.kind != HUB]
         start = min(range(len(body)), key=lambda i: self.index[body[i]])
         cycle = body[start:] + body[:start] + [body[start]]
         ordered = self._order(nodes, lambda n: [s for s in self.succ[n] if (n, s) not in torn],
                               lambda n: [p for p in self.pred[n] if (p, n) not in torn])
         torn_list = sorted(torn, key=lambda e: (self.index[e[1]], self.index[e[0]]))
-        return Loop(ordered, cycle, torn_list)
+        return Loop([n for n in ordered if n.kind != HUB], cycle, torn_list)
 
     def schedule(self) -> list[Block]:
         """Blocks in evaluation order: plain runs of nodes and loops."""
@@ -207,6 +257,8 @@ class VariableGraph:
             if looped[i]:
                 loop = self._loop(comps[i])
                 blocks.append(Block(loop.nodes, loop))
+            elif r.kind == HUB:
+                continue
             elif blocks and blocks[-1].loop is None:
                 blocks[-1].nodes.append(r)
             else:

@@ -80,12 +80,20 @@ class Schedule:
             by_unit.setdefault(node.instance, []).append(node)
         for name, nodes in by_unit.items():
             unit = units[name]
+            every = getattr(unit.archive, "depends_on_every_input", frozenset())
             inputs = {self.node_port[n].var.name: n for n in nodes if n.kind == IN}
+            on_every = []
             for n in nodes:
-                if n.kind == OUT:
-                    for dep in unit.archive.output_dependencies[self.node_port[n].var.name]:
-                        if dep in inputs:
-                            g.add_feedthrough(inputs[dep], n)
+                if n.kind != OUT:
+                    continue
+                var = self.node_port[n].var.name
+                if var in every:
+                    on_every.append(n)
+                    continue
+                for dep in unit.archive.output_dependencies[var]:
+                    if dep in inputs:
+                        g.add_feedthrough(inputs[dep], n)
+            g.add_every_input_feedthrough(list(inputs.values()), on_every)
         self.graph = g
         blocks = g.schedule()
         self.loops = [b.loop for b in blocks if b.loop is not None]

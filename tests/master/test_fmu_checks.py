@@ -97,4 +97,18 @@ def test_output_dependencies_from_model_structure(fmu, tmp_path):
     # an Unknown without the dependencies attribute may depend on every input (FMI 2.0)
     absent = rewrite(fmu("Integrator"), tmp_path / "Integrator.fmu", edit_description(
         lambda xml: re.sub(r'(<Outputs>\s*<Unknown index="\d+")\s+dependencies="[^"]*"', r"\1", xml)))
-    assert FmuArchive(absent).output_dependencies == {"x": ("w",)}
+    archive = FmuArchive(absent)
+    assert archive.output_dependencies == {"x": ("w",)}
+    assert archive.depends_on_every_input == {"x"}
+    assert FmuArchive(fmu("Gain")).depends_on_every_input == frozenset()
+
+
+def test_network_voltages_depend_on_every_input_by_the_fmi_default():
+    from pathlib import Path
+
+    net = FmuArchive(Path(__file__).parents[2] / "fmus" / "CollectorNetwork_N2.fmu")
+    voltages = {f"{v}_{p}[{k}]" for v in ("u", "ub") for p in ("re", "im") for k in (1, 2)}
+    assert net.depends_on_every_input == voltages
+    # one shared tuple of the inputs, not a copy per output
+    assert len({id(net.output_dependencies[o]) for o in voltages}) == 1
+    assert net.output_dependencies["i0_re"] == ("i_re[1]", "i_re[2]")

@@ -1,7 +1,7 @@
 """Variable-level ordering on hand-built graphs (no FMUs)."""
 from __future__ import annotations
 
-from harness.master.graph import IN, OUT, AlgebraicLoopError, Node, VariableGraph
+from harness.master.graph import HUB, HUB_NAME, IN, OUT, AlgebraicLoopError, Node, VariableGraph
 
 
 def out(i, v):
@@ -93,3 +93,58 @@ def test_no_feedthrough_means_no_loop():
     assert g.loops() == []
     order = [str(n) for b in g.schedule() for n in b.nodes]
     assert order == ["b.y", "a.u", "a.y", "b.u"]
+
+
+def hub_graph(n):
+    """`gridsync_graph(n)` with the network's u[k] declared on every input (FMI 2.0 default):
+    through the network's hub instead of an edge from each input to each u[k]."""
+    g = VariableGraph()
+    for k in range(1, n + 1):
+        for c in ("re", "im"):
+            g.add_connection(out(f"vsc{k}", f"i_{c}"), inp("net", f"i_{c}[{k}]"))
+            g.add_connection(out("net", f"u_{c}[{k}]"), inp(f"vsc{k}", f"u_{c}"))
+    for c in ("re", "im"):
+        g.add_connection(out("net", f"i0_{c}"), inp("grid", f"i_{c}"))
+        g.add_connection(out("grid", f"u_{c}"), inp("net", f"u0_{c}"))
+    for c in ("re", "im"):
+        for d in ("re", "im"):
+            g.add_feedthrough(inp("grid", f"i_{d}"), out("grid", f"u_{c}"))
+            for k in range(1, n + 1):
+                g.add_feedthrough(inp("net", f"i_{d}[{k}]"), out("net", f"i0_{c}"))
+    net_inputs = [n_ for n_ in g.index if n_.instance == "net" and n_.kind == IN]
+    g.add_every_input_feedthrough(net_inputs, [out("net", f"u_{c}[{k}]") for k in range(1, n + 1)
+                                               for c in ("re", "im")])
+    return g
+
+
+def test_every_input_hub_gives_the_order_of_all_the_edges():
+    for n in (1, 2, 7):
+        explicit = [(b.loop is None, [str(x) + x.kind for x in b.nodes])
+                    for b in gridsync_graph(n).schedule()]
+        hub = [(b.loop is None, [str(x) + x.kind for x in b.nodes]) for b in hub_graph(n).schedule()]
+        assert hub == explicit
+        assert not any(HUB_NAME in name for _, nodes in hub for name in nodes)
+
+
+def test_every_input_hub_keeps_the_graph_linear():
+    # nodes: 4 per converter at the converter, 4 per converter at the network, 8 at the
+    # grid and GCP, 1 hub; edges: 4n + 4 connections, 4n into i0 (as gridsync_graph writes
+    # them), 4 in the grid, 2n + 2 into the hub and 2n out of it: 12n + 10, where an edge per
+    # input and u[k] would add 2n (2n + 2)
+    for n in (10, 100, 1000):
+        g = hub_graph(n)
+        assert len(g.index) == 8 * n + 9
+        assert len(g.edges) == 12 * n + 10
+    blocks = hub_graph(1000).schedule()
+    assert len(blocks) == 1 and len(blocks[0].nodes) == 8 * 1000 + 8
+
+
+def test_a_loop_through_a_hub_is_reported_without_it():
+    g = VariableGraph()
+    g.add_connection(out("a", "y"), inp("b", "u"))
+    g.add_connection(out("b", "y"), inp("a", "u"))
+    g.add_feedthrough(inp("a", "u"), out("a", "y"))
+    g.add_every_input_feedthrough([inp("b", "u")], [out("b", "y")])
+    (loop,) = g.loops()
+    assert str(loop) == "a.y -> b.u -> b.y -> a.u -> a.y"
+    assert all(n.kind != HUB for n in loop.nodes)
