@@ -14,6 +14,14 @@ from harness.master.system import Options
 #: max |residual| accepted by the steady-state initialization (residuals are p.u. quantities:
 #: 1e-8 p.u. is far below anything a plot or a verdict can see)
 STEADY_STATE_TOLERANCE = 1e-8
+#: up to this many unknowns the solve is scipy's dense `hybr` (a finite-difference Jacobian:
+#: n evaluations each, cheap for the paper's one- and two-converter cases, whose results it
+#: keeps exactly); above it Newton-Krylov, whose Jacobian-vector products cost one evaluation
+#: each, so a plant of N converters costs O(N) per evaluation times a count that does not grow
+#: with N (each u_q depends mainly on its own delta0: the Jacobian is the identity up to a
+#: scale plus coupling through the shared impedances, and the Krylov solves converge in a few
+#: iterations) instead of O(N^2) per Jacobian
+DENSE_LIMIT = 8
 
 
 def start_time(o: Options) -> float:
@@ -44,8 +52,6 @@ def solve_steady_state(units: dict[str, Unit], resolve: Callable[[], None]) -> d
     """Solve every component's ``steady_state = (param, residual)`` jointly, the FMUs in
     initialization mode; `resolve()` resolves the communication point (loops iterated).
     The solution by ``instance.param`` name ({} when no component asks for one)."""
-    from scipy.optimize import root
-
     unknowns, residuals, x0 = [], [], []
     for u in units.values():
         if u.component.steady_state is None:
@@ -72,14 +78,33 @@ def solve_steady_state(units: dict[str, Unit], resolve: Callable[[], None]) -> d
         resolve()
         return np.array([u.instance.get([r.var])[0] * r.scale + r.offset for u, r in residuals])
 
-    sol = root(evaluate, np.array(x0), method="hybr", options={"xtol": 1e-13})
-    final = evaluate(sol.x)
+    x, message = _solve(evaluate, np.array(x0))
+    final = evaluate(x)
     names = [f"{u.name}.{p.name}" for u, p in unknowns]
     if not np.all(np.isfinite(final)) or np.max(np.abs(final)) > STEADY_STATE_TOLERANCE:
         detail = ", ".join(f"{r.label} = {v:.3g}" for (_, r), v in zip(residuals, final))
         raise MasterError(
             f"steady-state initialization found no solution for {', '.join(names)} from the "
             f"initial guess {', '.join(f'{g:.6g}' for g in x0)}: residuals {detail} "
-            f"(tolerance {STEADY_STATE_TOLERANCE:g}; solver: {sol.message.strip()}); there may "
+            f"(tolerance {STEADY_STATE_TOLERANCE:g}; solver: {message}); there may "
             "be no equilibrium, or use initialization = 'settle'")
-    return dict(zip(names, (float(v) for v in sol.x)))
+    return dict(zip(names, (float(v) for v in x)))
+
+
+def _solve(evaluate: Callable[[np.ndarray], np.ndarray], x0: np.ndarray) -> tuple[np.ndarray, str]:
+    """(x, solver message) with evaluate(x) ~ 0: dense `hybr` for a few unknowns, else
+    Newton-Krylov (see DENSE_LIMIT)."""
+    from scipy.optimize import NoConvergence, newton_krylov, root
+
+    if len(x0) <= DENSE_LIMIT:
+        sol = root(evaluate, x0, method="hybr", options={"xtol": 1e-13})
+        return sol.x, sol.message.strip()
+    try:
+        # a tenth of the acceptance tolerance, so that the check after the solve passes
+        x = newton_krylov(evaluate, x0, f_tol=STEADY_STATE_TOLERANCE / 10, method="lgmres",
+                          maxiter=50)
+        return np.asarray(x, dtype=float), "Newton-Krylov converged"
+    except NoConvergence as exc:
+        return np.asarray(exc.args[0], dtype=float), "Newton-Krylov did not converge in 50 iterations"
+    except (ValueError, FloatingPointError, np.linalg.LinAlgError) as exc:
+        return x0, f"Newton-Krylov failed: {exc}"

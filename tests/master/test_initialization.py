@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -56,3 +57,131 @@ def test_settle_runs_before_the_start(fmu, recorder):
     # dx/dt = 20*(u - sin x) linearized: rate 20*cos(asin 0.6) = 16 1/s; after 1 s the
     # remaining error is ~asin(0.6)*exp(-16) ~ 7e-8
     assert abs(recorder.column("pll.uq")[0]) < 1e-6
+
+
+# ---------------------------------------------------------------------------------------------
+# a 50-converter plant: the scalable (Newton-Krylov) solve against an independent reference
+
+FEEDERS, PER = 5, 10
+
+
+def plant(tmp_path_factory):
+    """Collector bus behind a substation transformer, 5 feeders of 10 converters, one per bus."""
+    from harness.export.pipeline import export
+    from harness.scenario.network_fmu import MODEL, overrides, topology
+
+    n = FEEDERS * PER
+    parent, conv = [0], []
+    for _ in range(FEEDERS):
+        prev = 1
+        for _ in range(PER):
+            parent.append(prev)
+            prev = len(parent)
+            conv.append(prev)
+    zb = [complex(0.002, 0.08)] + [complex(0.0047, 0.0135) * (n / 50)] * (len(parent) - 1)
+    zt = [complex(0.002, 0.05) * n] * n
+    root = Path(__file__).parents[2]
+    fmu = export(root / "modelica" / "GridSync", MODEL, tmp_path_factory.mktemp("plant") / "net.fmu",
+                 overrides(topology(parent, conv)))
+    return parent, conv, zb, zt, fmu
+
+
+def plant_system(parent, conv, zb, zt, fmu, guesses):
+    from harness.master.system import Component
+
+    root = Path(__file__).parents[2] / "fmus"
+    n = len(conv)
+    comps = [Component("grid", root / "Grid.fmu", {"R": 0.05, "X": 0.25, "t_fault": 1e30,
+                                                     "t_clear": 2e30}),
+             Component("net", fmu, {**{f"Rb[{b}]": z.real for b, z in enumerate(zb, 1)},
+                                    **{f"Xb[{b}]": z.imag for b, z in enumerate(zb, 1)},
+                                    **{f"Rt[{k}]": z.real for k, z in enumerate(zt, 1)},
+                                    **{f"Xt[{k}]": z.imag for k, z in enumerate(zt, 1)}})]
+    conns = [Connection("net.i0_re", "grid.i_re"), Connection("net.i0_im", "grid.i_im"),
+             Connection("grid.u_re", "net.u0_re"), Connection("grid.u_im", "net.u0_im")]
+    for k in range(1, n + 1):
+        # 1 p.u. active current of a unit on the plant base, some reactive on every third
+        comps.append(Component(f"c{k}", root / "VSC.fmu", {
+            "id_normal": 1.0 / n, "iq_normal": -0.3 / n if k % 3 == 0 else 0.0, "I_max": 1.2 / n,
+            "delta0": guesses[k - 1]}, steady_state=("delta0", "u_q")))
+        for p in ("re", "im"):
+            conns += [Connection(f"c{k}.i_{p}", f"net.i_{p}[{k}]"),
+                      Connection(f"net.u_{p}[{k}]", f"c{k}.u_{p}")]
+    return System(tuple(comps), tuple(conns), options=Options(stop=1e-3, step=5e-5))
+
+
+def reference_angles(parent, conv, zb, zt, i_dq, e=1.0, zg=complex(0.05, 0.25)):
+    """delta_k = angle(U_k) at rest (u_q = 0), by fixed-point iteration of the tree in numpy,
+    with the currents i_dq e^{j delta} (no FMU involved); converged to 1e-14."""
+    m = len(parent)
+    delta = np.zeros(len(conv))
+    for _ in range(200):
+        i = i_dq * np.exp(1j * delta)
+        ib = np.zeros(m, dtype=complex)
+        np.add.at(ib, np.array(conv) - 1, i)
+        for b in range(m, 0, -1):
+            if parent[b - 1]:
+                ib[parent[b - 1] - 1] += ib[b - 1]
+        ub = np.zeros(m, dtype=complex)
+        u0 = e + zg * i.sum()
+        for b in range(1, m + 1):
+            ub[b - 1] = (u0 if parent[b - 1] == 0 else ub[parent[b - 1] - 1]) + zb[b - 1] * ib[b - 1]
+        new = np.angle(ub[np.array(conv) - 1] + np.array(zt) * i)
+        if np.max(np.abs(new - delta)) < 1e-14:
+            return new
+        delta = new
+    raise AssertionError("the reference iteration did not converge")
+
+
+@pytest.fixture(scope="module")
+def plant50(tmp_path_factory):
+    return plant(tmp_path_factory)
+
+
+def test_plant_of_50_converters_starts_at_rest(plant50, monkeypatch):
+    from harness.master import initialization
+
+    parent, conv, zb, zt, fmu = plant50
+    n = len(conv)
+    assert n > initialization.DENSE_LIMIT
+    calls = []
+    solve = initialization._solve
+
+    def counting(evaluate, x0):
+        def counted(x):
+            calls.append(1)
+            return evaluate(x)
+        return solve(counted, x0)
+
+    monkeypatch.setattr(initialization, "_solve", counting)
+    master = Master(plant_system(parent, conv, zb, zt, fmu, [0.0] * n))    # no first guess
+    try:
+        master.initialize()
+        delta = np.array([master.steady_state[f"c{k}.delta0"] for k in range(1, n + 1)])
+        uq = np.array([master.read(f"c{k}.u_q") for k in range(1, n + 1)])
+    finally:
+        master.close()
+    i_dq = np.array([complex(1.0, -0.3 if k % 3 == 0 else 0.0) / n for k in range(1, n + 1)])
+    # |u_q| <= 1e-8 and d u_q / d delta ~ |U| ~ 1: the angles are good to about 1e-8
+    assert np.max(np.abs(uq)) <= initialization.STEADY_STATE_TOLERANCE
+    np.testing.assert_allclose(delta, reference_angles(parent, conv, zb, zt, i_dq), rtol=0, atol=2e-8)
+    # a dense finite-difference Jacobian alone would take n + 1 = 51 evaluations per Newton
+    # step; Newton-Krylov takes 12 in all here
+    assert len(calls) < 3 * n, len(calls)
+
+
+def test_plant_solve_agrees_with_the_dense_solve(plant50, monkeypatch):
+    from harness.master import initialization
+
+    parent, conv, zb, zt, fmu = plant50
+    guesses = [0.1] * len(conv)
+    results = []
+    for limit in (initialization.DENSE_LIMIT, 10 ** 6):      # Newton-Krylov, then dense hybr
+        monkeypatch.setattr(initialization, "DENSE_LIMIT", limit)
+        master = Master(plant_system(parent, conv, zb, zt, fmu, guesses))
+        try:
+            master.initialize()
+            results.append(np.array(list(master.steady_state.values())))
+        finally:
+            master.close()
+    np.testing.assert_allclose(results[0], results[1], rtol=0, atol=2e-8)
