@@ -141,13 +141,13 @@ def compile_scenario(loaded: LoadedScenario, *, network_fmu: Path | None = None,
     """The `System` (and the `PowerSystem` when the scenario has one) of a loaded scenario.
 
     `network_fmu` overrides the collector-network FMU; otherwise `[network] fmu`, the committed
-    `fmus/CollectorNetwork_N{N}.fmu`, or (with `export_missing`) an on-demand export.
+    FMU of the scenario's topology (`fmus/manifest.toml`), or (with `export_missing`) an
+    on-demand export for it.
     """
     sc, folder = loaded.model, loaded.folder
     components: list[Component] = []
     connections: list[Connection] = []
-    power, names, notes, net_path, optional, legacy = None, (), [], None, {}, {}
-    index: list[int] = []
+    power, names, notes, net_path, optional = None, (), [], None, {}
     if sc.grid is not None:
         try:
             power, convs = power_system(sc)
@@ -159,19 +159,18 @@ def compile_scenario(loaded: LoadedScenario, *, network_fmu: Path | None = None,
         elif sc.network.fmu is not None:
             net_path = resolve(folder, sc.network.fmu, Path())
         else:
-            net_path, note, legacy, index = _network_fmu(power, export_missing)
+            from harness.scenario.network_fmu import network_fmu_for
+            net_path, note = network_fmu_for(power.bus_parent, power.conv_bus,
+                                             export_missing=export_missing)
             if note:
                 notes.append(note)
         components.append(Component("grid", resolve(folder, sc.grid.fmu, ref.fmu_folder() / "Grid.fmu"),
                                     grid_parameters(power, sc.grid.parameters)))
-        net_params = ({**legacy, **sc.network.parameters} if legacy else
-                      network_parameters(power, sc.network.parameters))
-        components.append(Component("network", net_path, net_params))
+        components.append(Component("network", net_path,
+                                    network_parameters(power, sc.network.parameters)))
         angles = _initial_angles(power) if initial_angles else [0.0] * n
-        index = index or list(range(1, n + 1))
-        for i, (conv, data) in enumerate(zip(convs, power.converters)):
-            k = index[i]
-            comp = converter_component(conv, data, folder, angles[i], sc.system.s_base_mva)
+        for k, (conv, data) in enumerate(zip(convs, power.converters), start=1):
+            comp = converter_component(conv, data, folder, angles[k - 1], sc.system.s_base_mva)
             # nominal frequency and the PLL integrator at rest on a grid with frequency offset
             extra = {ref.VSC["f_nom"]: sc.system.f_nom,
                      ref.VSC["x0"]: 2 * math.pi * sc.grid.freq_offset_hz}
@@ -261,69 +260,6 @@ def network_parameters(power: PowerSystem, extra: dict) -> dict:
         params[f"{N['xt']}[{k}]"] = z.imag
     params.update(extra)
     return params
-
-
-def _network_fmu(power: PowerSystem, export_missing: bool):
-    """(FMU, note, its tree parameters, network port index of each converter)."""
-    from harness.scenario.network_fmu import network_fmu_for
-
-    # the committed CollectorNetwork(N) puts converter k at node k and takes the tree as
-    # parameters: map the bus tree onto it (a junction needs a leaf converter to host it)
-    nodes = _legacy_nodes(power)
-    index = [0] * power.n
-    for j, (k, _, _, _) in enumerate(nodes, start=1):
-        index[k] = j
-    params = {}
-    for j, (_, parent, zb, zt) in enumerate(nodes, start=1):
-        params.update({f"parent[{j}]": parent, f"Rb[{j}]": zb.real, f"Xb[{j}]": zb.imag,
-                       f"Rt[{j}]": zt.real, f"Xt[{j}]": zt.imag})
-    return (*network_fmu_for(power.n, export_missing=export_missing), params, index)
-
-
-def _legacy_nodes(power: PowerSystem) -> list[tuple[int, int, complex, complex]]:
-    children: list[list[int]] = [[] for _ in range(power.m + 1)]
-    for b, p in enumerate(power.bus_parent, start=1):
-        children[p].append(b)
-    at: list[list[int]] = [[] for _ in range(power.m + 1)]
-    for k, b in enumerate(power.conv_bus):
-        at[b].append(k)
-    live = [False] * (power.m + 1)
-    for b in range(power.m, 0, -1):
-        live[b] = live[b] or bool(at[b])
-        live[power.bus_parent[b - 1]] |= live[b]
-    nodes: list[tuple[int, int, complex, complex]] = []
-
-    def host(k, parent, zb, extra=0j):
-        nodes.append((k, parent, zb, power.zt[k] + extra))
-        return len(nodes)
-
-    def attach(b, parent, z_acc):
-        if at[b]:
-            first = host(at[b][0], parent, z_acc)
-            for k in at[b][1:]:
-                host(k, first, 0j)
-            for c in children[b]:
-                attach(c, first, power.zb[c - 1])
-            return
-        alive = [c for c in children[b] if live[c]]
-        if len(alive) == 1:
-            attach(alive[0], parent, z_acc + power.zb[alive[0] - 1])
-        elif alive:
-            leaf = next((c for c in alive if not children[c] and len(at[c]) == 1), None)
-            if leaf is None:
-                raise TopologyError(
-                    f"node {power.bus_names[b - 1]!r} has no converter and {len(alive)} branches "
-                    "with converters leave it; the CollectorNetwork model puts a converter at "
-                    "every junction. Put a converter there, or describe the network with "
-                    "generic [[components]]")
-            first = host(at[leaf][0], parent, z_acc, extra=power.zb[leaf - 1])
-            for c in alive:
-                if c != leaf:
-                    attach(c, first, power.zb[c - 1])
-
-    for c in children[0]:
-        attach(c, 0, power.zb[c - 1])
-    return nodes
 
 
 def _initial_angles(power: PowerSystem) -> list[float]:
