@@ -54,9 +54,13 @@ def plant_summary(verdicts: dict, system: PowerSystem) -> dict:
     if residual:
         offset = sorted(((abs(e["a_theory"]) / residual, n) for n, e in assessed.items()
                          if e.get("a_theory") is not None), reverse=True)[:WORST]
-    slips = sorted(((_slips(e), n) for n, e in assessed.items()), key=lambda p: (-p[0], p[1]))
+    # ties in network order (the order of `verdicts`), not by name: F1_2 before F1_10
+    order = {n: i for i, n in enumerate(assessed)}
+    slips = sorted(((_slips(e), n) for n, e in assessed.items()),
+                   key=lambda p: (-p[0], order[p[1]]))
     resync = sorted(((_resync_key(e), n) for n, e in assessed.items()
-                     if _resync_key(e) is not None), key=lambda p: (-p[0][0], -p[0][1], p[1]))
+                     if _resync_key(e) is not None),
+                    key=lambda p: (-p[0][0], -p[0][1], order[p[1]]))
     return {
         "converters": len(verdicts), "assessed": len(assessed), "counts": counts,
         "worst": {

@@ -73,7 +73,7 @@ def test_worst_converters(assessed):
     assert [e["name"] for e in worst["offset"]] == ["T8", "T7", "T6", "T5", "T4"]
     assert worst["offset"][0]["ratio"] == pytest.approx(a[7] / RESIDUAL, rel=1e-12)
     # 8.5 Hz over the 0.5 s fault = 4.25 cycles, 3 Hz = 1.5, and T3's 6 Hz for 0.25 s = 1.5;
-    # ties by name
+    # ties in network order
     assert worst["slips"] == [{"name": "T6", "slips": 4}, {"name": "T3", "slips": 1},
                               {"name": "T5", "slips": 1}]
     # never locked first (loss of synchronism), then the latest locks in the fault window
