@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import copy
 import difflib
+import functools
 import re
 import tomllib
 import types
@@ -248,9 +249,11 @@ _KEY = re.compile(r"^\s*([A-Za-z0-9_\-\"'.]+?)\s*=")
 _INLINE_KEY = re.compile(r"([A-Za-z0-9_\-]+)\s*=")
 
 
+@functools.lru_cache(maxsize=8)
 def _key_lines(text: str) -> dict[tuple, int]:
     """Map key paths (with array-of-table indices) to the line defining them. A light scan,
-    not a TOML parser: it is only used to point at lines in messages."""
+    not a TOML parser: it is only used to point at lines in messages. Cached: the checks of a
+    plant ask for a line per instance and connection (do not modify the result)."""
     lines: dict[tuple, int] = {}
     counters: dict[tuple, int] = {}
     table: tuple = ()
