@@ -101,8 +101,11 @@ def _solve(evaluate: Callable[[np.ndarray], np.ndarray], x0: np.ndarray) -> tupl
         return sol.x, sol.message.strip()
     try:
         # a tenth of the acceptance tolerance, so that the check after the solve passes
-        x = newton_krylov(evaluate, x0, f_tol=STEADY_STATE_TOLERANCE / 10, method="lgmres",
-                          maxiter=50)
+        # scipy's convergence test divides norms by its infinite default x_rtol; an infinite
+        # trial step makes that 0/0-like and warns. The residual check after the solve decides.
+        with np.errstate(invalid="ignore"):
+            x = newton_krylov(evaluate, x0, f_tol=STEADY_STATE_TOLERANCE / 10, method="lgmres",
+                              maxiter=50)
         return np.asarray(x, dtype=float), "Newton-Krylov converged"
     except NoConvergence as exc:
         return np.asarray(exc.args[0], dtype=float), "Newton-Krylov did not converge in 50 iterations"
