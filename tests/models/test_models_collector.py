@@ -44,7 +44,9 @@ def nodal_solve(bus_parent, conv_bus, zb, zt, u0, i):
     v = np.linalg.solve(yff, rhs)
     correction = np.linalg.solve(yff, rhs - yff @ v)   # one step of iterative refinement
     v += correction
-    assert np.abs(correction).max() < TOL / 10, "the reference itself is not good to TOL"
+    # relative to the solution's size (1 for voltages; about 100 for their derivatives)
+    assert np.abs(correction).max() < TOL / 10 * max(1.0, np.abs(v).max() / 10), \
+        "the reference itself is not good to the test's tolerance"
     # the slack's nodal current is what node 0 injects into the network: i0 flows the other way
     i0 = -(y[0, 0] * u0 + y[0, 1:] @ v)
     return v[m:], v[:m], i0
@@ -77,7 +79,11 @@ def parameters(zb, zt):
 def check_against_nodal(fmu, workdir, parent, conv, zb, zt, rng, trials=5):
     m, n = len(parent), len(conv)
     sim = Sim(fmu, workdir, parameters(zb, zt)).start()
-    set_i = sim.writer(*[f"i_{p}[{k}]" for k in range(1, n + 1) for p in ("re", "im")])
+    input_names = [f"i_{p}[{k}]" for k in range(1, n + 1) for p in ("re", "im")]
+    output_names = ([f"u_{p}[{k}]" for k in range(1, n + 1) for p in ("re", "im")]
+                    + [f"ub_{p}[{b}]" for b in range(1, m + 1) for p in ("re", "im")]
+                    + ["i0_re", "i0_im"])
+    set_i = sim.writer(*input_names)
     read_u = sim.reader(*[f"u_{p}[{k}]" for k in range(1, n + 1) for p in ("re", "im")])
     read_ub = sim.reader(*[f"ub_{p}[{b}]" for b in range(1, m + 1) for p in ("re", "im")])
     try:
@@ -93,6 +99,20 @@ def check_against_nodal(fmu, workdir, parent, conv, zb, zt, rng, trials=5):
             np.testing.assert_allclose(u, u_ref, rtol=0, atol=TOL, err_msg="terminal voltages")
             np.testing.assert_allclose(ub, ub_ref, rtol=0, atol=TOL, err_msg="bus voltages")
             assert abs(complex(*sim.get("i0_re", "i0_im")) - i0_ref) < TOL
+            # the network is linear: the output derivatives are the same map of the input ones
+            du0 = complex(*rng.uniform(-100, 100, 2))
+            di = (rng.uniform(-100, 100, n) + 1j * rng.uniform(-100, 100, n)) * min(1.0, 3.0 / n)
+            fmu = sim.fmu
+            vrs = [sim.vars[name].valueReference for name in ["u0_re", "u0_im"] + input_names]
+            fmu.setRealInputDerivatives(vrs, [1] * len(vrs), [du0.real, du0.imag]
+                                        + list(np.column_stack([di.real, di.imag]).ravel()))
+            du_ref, dub_ref, di0_ref = nodal_solve(parent, conv, zb, zt, du0, di)
+            out_vrs = [sim.vars[name].valueReference for name in output_names]
+            d = np.array(fmu.getRealOutputDerivatives(out_vrs, [1] * len(out_vrs))).view(complex)
+            scale = 100 * TOL                       # derivatives of order 100 p.u./s
+            np.testing.assert_allclose(d[:n], du_ref, rtol=0, atol=scale, err_msg="du/dt")
+            np.testing.assert_allclose(d[n:n + m], dub_ref, rtol=0, atol=scale, err_msg="dub/dt")
+            assert abs(d[n + m] - di0_ref) < scale
             if trial % 2 == 1:
                 sim.step(0.01)
     finally:

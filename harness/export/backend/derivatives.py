@@ -14,12 +14,14 @@ from harness.export.ir import (AlgorithmBlock, Assert, Assign, Binary, Call, Con
                                Function, IfExpr, IndexedRef, Initial, Pre, Ref, Reinit, Sample, Stmt, Time,
                                Unary)
 
-from .c_syntax import BUILTIN_C, C_TYPES
+from .c_syntax import ARRAYS, BUILTIN_C, C_TYPES
 from .c_syntax import comment as _comment
 from .control_flow import c_ident, control_flow
 from .variables import ModelError
 
 ZERO = "0.0"
+#: algorithms with at least this many statements may get a derivative pass without their values
+LEAN_ALGORITHM_STATEMENTS = 200
 
 
 def _d(x: str) -> str:
@@ -211,6 +213,9 @@ class Differentiator:
                 return []
             return [[f"{ind}{d} = {self.expr(b.value, s)};  /* d/dt {_comment(b.target)} */"]]
         if isinstance(b, AlgorithmBlock):
+            lean = self._derivatives_only(b, s, ind)
+            if lean is not None:
+                return lean
             # run the algorithm again (same values) with the derivatives alongside
             head = [f"{ind}/* algorithm: {_comment(', '.join(b.outputs))} */"]
             resets = []
@@ -224,6 +229,32 @@ class Differentiator:
                     + [self.stmt(st, s, ind + "    ") for st in b.statements]
                     + [[f"{ind}}}"]])
         raise ModelError(f"{s.where}: unknown equation block {b!r}")
+
+    def _derivatives_only(self, b: AlgorithmBlock, s, ind: str) -> list[list[str]] | None:
+        """A long algorithm of plain assignments whose derivatives read no value the algorithm
+        assigns (sums and products with parameters, as the collector network's sweeps): its
+        derivative lines alone, without running its values again, which the value pass has
+        left final. None where that does not hold, or for a short algorithm (written as it
+        always was)."""
+        if len(b.statements) < LEAN_ALGORITHM_STATEMENTS or \
+                not all(isinstance(st, Assign) and st.index is None for st in b.statements):
+            return None
+        assigned = set()
+        for name in b.outputs:
+            fv = s.var(name)
+            assigned.add(f"m->{ARRAYS[fv.var.type]}[{fv.vr}]")
+        parts = []
+        for st in b.statements:
+            d = self.dref(st.target, s)
+            if d == ZERO:
+                continue
+            value = self.expr(st.value, s)
+            if any(a in value for a in assigned):
+                return None
+            parts.append([f"{ind}{d} = {value};"])
+        resets = [[f"{ind}{self.dref(n, s)} = 0.0;"] for n in b.outputs if self.dref(n, s) != ZERO]
+        return [[f"{ind}/* algorithm, derivatives only: {_comment(', '.join(b.outputs))} */"]] \
+            + resets + parts
 
     # ---- functions ----
 
