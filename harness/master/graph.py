@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import heapq
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 from harness.errors import UserError
 
@@ -24,11 +25,11 @@ OUT, IN, HUB = "out", "in", "hub"
 HUB_NAME = "(every input)"
 
 
-@dataclass(frozen=True)
-class Node:
+class Node(NamedTuple):
+    """A variable of an instance (a NamedTuple: hashed in C, the graph hashes nodes a lot)."""
     instance: str
     variable: str
-    kind: str                                  # OUT or IN
+    kind: str                                  # OUT, IN or HUB
 
     def __str__(self) -> str:
         return f"{self.instance}.{self.variable}"
