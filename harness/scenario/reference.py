@@ -35,8 +35,10 @@ GRID = {
 GRID_INPUTS = ("i_re", "i_im")
 GRID_OUTPUTS = ("u_re", "u_im")
 
-#: CollectorNetwork(N) parameters, arrays indexed 1..N
-NETWORK = {"parent": "parent", "rb": "Rb", "xb": "Xb", "rt": "Rt", "xt": "Xt"}
+#: CollectorNetwork run-time parameters: `Rb[m]`, `Xb[m]` (branch into bus m, m = 1..M) and
+#: `Rt[k]`, `Xt[k]` (bus -> converter k, k = 1..N); its topology (`M`, `N`, `bus_parent[M]`,
+#: `conv_bus[N]`) is structural, fixed at export
+NETWORK = {"rb": "Rb", "xb": "Xb", "rt": "Rt", "xt": "Xt"}
 
 
 def network_inputs(n: int) -> tuple[str, ...]:
