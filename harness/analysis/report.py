@@ -8,13 +8,12 @@ from `harness.campaign.report` (counts, failures, verdict matrices, maps, the tr
 """
 from __future__ import annotations
 
-import json
 import math
 import os
 from pathlib import Path
 
 from harness.errors import UserError
-from harness.results.summary import SUMMARY
+from harness.results.summary import SUMMARY, read_summary
 from harness.results.writer import CSV
 
 
@@ -33,16 +32,6 @@ WINDOW_TITLES = {"fault": "fault", "post_fault": "after clearance", "run": "run"
 
 class ReportError(UserError):
     """A results folder is missing or unreadable."""
-
-
-def _read_summary(folder: Path) -> dict:
-    path = folder / SUMMARY
-    if not path.exists():
-        return {}
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ReportError(f"{path}:{exc.lineno}: not valid JSON ({exc.msg})") from None
 
 
 def paper_row(a_theory: float | None) -> tuple[str, float, float, float] | None:
@@ -170,7 +159,7 @@ def _options_line(summary: dict) -> str:
 
 
 def run_section(folder: Path, report_dir: Path, level: int = 2, title: str | None = None) -> list[str]:
-    summary = _read_summary(folder)
+    summary = read_summary(folder)
     if not summary and not (folder / CSV).exists():
         raise ReportError(f"{folder}: not a results folder (expected {SUMMARY} and {CSV}, "
                           "as written by `cosim run`)")
@@ -199,6 +188,10 @@ def run_section(folder: Path, report_dir: Path, level: int = 2, title: str | Non
     note = None
     if not verdicts and summary.get("status") != "failed":
         verdicts, note = _recompute_verdicts(folder, summary)
+    plant = summary.get("plant")
+    if plant and plant.get("converters", 0) > 2:
+        from harness.analysis.plant import describe_plant
+        lines += [f"{h}# Plant", ""] + [f"- {line.strip()}" for line in describe_plant(plant)] + [""]
     t2 = table_ii(verdicts or {})
     if t2:
         lines += [f"{h}# Offset terms (paper Table II)", ""] + t2 + [""]

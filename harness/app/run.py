@@ -22,6 +22,10 @@ from harness.scenario.load import (LoadedScenario, ScenarioError, apply_override
                                    where)
 
 
+#: up to this many converters every verdict is printed; above, the plant summary only
+DESCRIBE_EACH = 10
+
+
 class RunError(UserError):
     """A run that started and failed; the message says where its rows are.
 
@@ -142,7 +146,8 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
                         description=sc.scenario.description, quiet=quiet, say=say, label=label,
                         started=t0, timings={"precheck_s": precheck_s}, figures=figures,
                         parquet=parquet, watch=watch, compliance_checks=compliance_checks(loaded),
-                        ratings={c.name: c.rating for c in sc.converters})
+                        ratings={c.name: c.rating for c in sc.converters},
+                        figures_mode=sc.simulation.output.figures)
 
 
 def run_compiled(compiled, out: Path, *, source: Path, title: str, description: str = "",
@@ -150,17 +155,18 @@ def run_compiled(compiled, out: Path, *, source: Path, title: str, description: 
                  started: float | None = None, timings: dict[str, float] | None = None,
                  figures: bool = True, parquet: bool = True,
                  watch: Callable[[float], None] | None = None,
-                 compliance_checks=(), ratings: dict[str, float] | None = None) -> dict:
+                 compliance_checks=(), ratings: dict[str, float] | None = None,
+                 figures_mode: str = "worst") -> dict:
     """Run a compiled system (from a scenario or an SSP); write results, figures and the summary.
 
     `started`: when compiling began (perf_counter), `timings`: what it took so far, by name;
-    `compliance_checks` with the converters' `ratings` (MW): the grid-code checks to judge."""
-    import pandas as pd
+    `compliance_checks` with the converters' `ratings` (MW): the grid-code checks to judge;
+    `figures_mode`: "worst" | "all" | "none" per-converter figures (`figures` off: none at all)."""
 
     from harness.analysis import compliance
-    from harness.analysis.verdicts import assess, describe
+    from harness.analysis.plant import describe_plant
+    from harness.analysis.verdicts import describe
     from harness.master.engine import Master
-    from harness.results.figures import figures as draw_figures
     from harness.results.summary import write_summary
     from harness.results.writer import CSV, CsvRecorder
 
@@ -223,14 +229,8 @@ def run_compiled(compiled, out: Path, *, source: Path, title: str, description: 
     recorder.close()
     timings["run_s"] = time.perf_counter() - t1
     t2 = time.perf_counter()
-    df = pd.read_csv(recorder.path)
-    fault = None
-    if compiled.power is not None and compiled.power.grid.fault is not None:
-        fault = (compiled.power.grid.fault.start, compiled.power.grid.fault.clear)
-    files = draw_figures(df, compiled.converters, out / "figures", title, fault) if figures else []
-    verdict = ({} if compiled.power is None else
-               assess(df, compiled.power, list(compiled.converters),
-                      step=options.step))
+    df, verdict, plant, files, fault = post_process(recorder, compiled, out, title,
+                                                    figures_mode if figures else None)
     judged = {}
     if compliance_checks and compiled.power is not None:
         judged = compliance.evaluate(df, compiled.power, list(compiled.converters),
@@ -239,20 +239,51 @@ def run_compiled(compiled, out: Path, *, source: Path, title: str, description: 
     timings["total_s"] = time.perf_counter() - t0
     summary = dict(status="ok", **base, timings=timings, rows=recorder.rows,
                    steps=round((options.stop - options.start) / options.step),
-                   final_values=recorder.final_values, verdicts=verdict,
+                   final_values=recorder.final_values, plant=plant, verdicts=verdict,
                    files=[p.relative_to(out) for p in [recorder.path, recorder.parquet_path, *files]
                           if p is not None], notes=[*compiled.notes, *master.notes])
     if judged:
         summary["compliance"] = judged
     write_summary(out, **summary)
     say(f"{label or title}: {recorder.rows} rows, {timings['run_s']:.2f} s; results in {out}")
-    for line in describe(verdict):
-        say(f"  {line}")
+    if len(verdict) <= DESCRIBE_EACH:
+        for line in describe(verdict):
+            say(f"  {line}")
+    if plant is not None and len(verdict) > 2:
+        for line in describe_plant(plant):
+            say(f"  {line}")
     if judged:
         say("  compliance:")
         for line in compliance.table(judged):
             say(f"    {line}")
     return {"df": df, "compiled": compiled, "summary": summary, "fault": fault}
+
+
+def post_process(recorder, compiled, out: Path, title: str, which: str | None = "worst"):
+    """Read the results back, judge them, draw the figures: (df, verdicts, plant summary,
+    figure files, fault window). The analysis judges; `results` only draws what it is given.
+    `which`: per-converter figures "worst" | "all" | "none"; None: no figures at all."""
+    import pandas as pd
+
+    from harness.analysis.plant import plant_summary, ranked
+    from harness.analysis.verdicts import assess
+    from harness.results.figures import figures
+
+    df = (pd.read_parquet(recorder.parquet_path) if recorder.parquet_path is not None
+          else pd.read_csv(recorder.path))
+    power = compiled.power
+    fault = None
+    if power is not None and power.grid.fault is not None:
+        fault = (power.grid.fault.start, power.grid.fault.clear)
+    verdict, plant, ranking = {}, None, list(compiled.converters)
+    if power is not None:
+        verdict = assess(df, power, list(compiled.converters), step=compiled.system.options.step)
+        plant = plant_summary(verdict, power)
+        ranking = ranked(verdict)
+    f_grid = (power.f_nom + power.grid.freq_offset_hz) if power is not None else 50.0
+    files = [] if which is None else figures(df, compiled.converters, out / "figures", title,
+                                             fault, which=which, ranking=ranking, f_grid=f_grid)
+    return df, verdict, plant, files, fault
 
 
 class _chain:

@@ -71,7 +71,7 @@ def verdict_of(row, window: str) -> str:
 def existence_boundary(scenario: str, x: str, y: str, xs, ys, fixed: dict):
     """(X, Y, margin) on a fine grid: U_residual - max_k |a_k| of the scenario's power system
     with the two axes (and the fixed other axes) set; None when it cannot be evaluated."""
-    from harness.analysis.network import equilibrium_margin
+    from harness.powersystem.operating import equilibrium_margin
     from harness.campaign.definition import scenario_case
     from harness.errors import UserError
     from harness.scenario.load import load
@@ -140,7 +140,7 @@ def critical_line(ax, critical, target, x, y, xs, ys, numeric, fixed: dict) -> b
 def existence_steps(ax, scenario: str, x: str, y: str, xs, ys, fixed: dict) -> None:
     """With one numeric axis and one of categories (cells at their index): the eq. 12
     existence boundary along the numeric axis, as a segment across each category's row."""
-    from harness.analysis.network import equilibrium_margin
+    from harness.powersystem.operating import equilibrium_margin
     from harness.campaign.definition import scenario_case
     from harness.errors import UserError
     from harness.scenario.load import load

@@ -26,9 +26,9 @@ ROW = DT + 1e-9
 
 def system(s_base_mva: float = 2.0) -> PowerSystem:
     return PowerSystem(s_base_mva=s_base_mva, f_nom=50.0,
-                       grid=GridData(1.0, 0.1 + 0.3j, Fault(F0, CLEAR, 0.05)), parent=(0,),
-                       zb=(0.01 + 0.03j,), zt=(0.002 + 0.05j,),
-                       converters=(ConverterData("vsc1", 1, 1.0 + 0j, -1.0j),))
+                       grid=GridData(1.0, 0.1 + 0.3j, Fault(F0, CLEAR, 0.05)), bus_parent=(0,),
+                       zb=(0.01 + 0.03j,), conv_bus=(1,), zt=(0.002 + 0.05j,),
+                       converters=(ConverterData("vsc1", 1.0 + 0j, -1.0j),))
 
 
 def frame(i_q=None, i_d=None, u_mag=None, f_pll=None) -> pd.DataFrame:

@@ -50,9 +50,9 @@ def grid_fmu(path: Path) -> Path:
 
 
 def network_fmu(path: Path, n: int) -> Path:
+    """The reference network's interface with one bus per converter (topology structural)."""
     vs = []
     for k in range(1, n + 1):
-        vs += [(f"parent[{k}]", "parameter", None, None, "Integer")]
         vs += [(f"{p}[{k}]", "parameter") for p in ("Rb", "Xb", "Rt", "Xt")]
     vs += [("u0_re", "input"), ("u0_im", "input")]
     vs += [(f"i_{p}[{k}]", "input") for k in range(1, n + 1) for p in ("re", "im")]
