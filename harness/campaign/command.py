@@ -23,6 +23,7 @@ class Progress:
 
     def __init__(self, total: int, done: int, quiet: bool):
         self.total, self.done, self.failed, self.quiet = total, done, 0, quiet
+        self._initial = done                     # complete before this run (--resume)
         self.start = time.perf_counter()
         self.bar = None
         self._next = 0.1
@@ -42,8 +43,11 @@ class Progress:
             self.bar.update(1)
         elif not self.quiet and self.done / self.total >= self._next:
             self._next = (int(self.done / self.total * 10) + 1) / 10
+            elapsed = time.perf_counter() - self.start
+            ran = self.done - self._initial
+            eta = elapsed / ran * (self.total - self.done) if ran else 0.0
             print(f"campaign: {self.done}/{self.total} cases, {self.failed} failed, "
-                  f"{time.perf_counter() - self.start:.0f} s", file=sys.stderr)
+                  f"{elapsed:.0f} s, about {eta:.0f} s to go", file=sys.stderr)
 
     def close(self) -> None:
         if self.bar is not None:
