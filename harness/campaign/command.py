@@ -2,6 +2,7 @@
 complete on Dask, write the cases table and the maps. Exit status 0 when every case ran."""
 from __future__ import annotations
 
+import contextlib
 import json
 import shutil
 import sys
@@ -63,30 +64,31 @@ def run_campaign(loaded: LoadedScenario, out: Path, *, workers: int | None = Non
     unique: dict[str, Case] = {}
     for case in cases:
         unique.setdefault(case.id, case)
-    out.mkdir(parents=True, exist_ok=True)
-    if resume:
-        records = {k: r for k, r in load_records(out).items() if k in unique}
-    else:
-        records = {}
-        (out / RECORDS).unlink(missing_ok=True)
-        for stale in (CASES_FOLDER, MAPS):
-            shutil.rmtree(out / stale, ignore_errors=True)
+    records = ({k: r for k, r in load_records(out).items() if k in unique} if resume else {})
     complete = {k for k, r in records.items() if r.get("status") == "ok"}
     todo = [c for k, c in unique.items() if k not in complete]
-    write_definition(loaded, cases, params, out)
     say(f"campaign: {len(cases)} cases ({len(unique)} distinct), {len(complete)} complete "
         f"already, {len(todo)} to run")
-    progress = Progress(len(unique), len(complete), quiet)
-    try:
-        if todo:
-            n = workers or campaign.workers
-            with CampaignRunner(out, workers=n, scheduler=scheduler, keep=campaign.keep,
-                                case_timeout=campaign.case_timeout) as runner:
+    with contextlib.ExitStack() as stack:
+        runner = None
+        if todo:                              # the cluster first: nothing is written if it fails
+            runner = stack.enter_context(CampaignRunner(
+                out, workers=workers or campaign.workers, scheduler=scheduler,
+                keep=campaign.keep, case_timeout=campaign.case_timeout))
+        out.mkdir(parents=True, exist_ok=True)
+        if not resume:
+            (out / RECORDS).unlink(missing_ok=True)
+            for stale in (CASES_FOLDER, MAPS):
+                shutil.rmtree(out / stale, ignore_errors=True)
+        write_definition(loaded, cases, params, out)
+        progress = Progress(len(unique), len(complete), quiet)
+        try:
+            if runner is not None:
                 records.update(runner.run(todo, on_record=progress))
-    finally:
-        progress.close()
-        df = table.frame(cases, records, params)
-        table.write(df, out)
+        finally:
+            progress.close()
+            df = table.frame(cases, records, params)
+            table.write(df, out)
     from harness.campaign.maps import draw_maps
     files = draw_maps(df, load_definition(out), out / MAPS)
     failed = sorted({c.id for c in cases if records.get(c.id, {}).get("status") != "ok"})
