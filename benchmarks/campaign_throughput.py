@@ -14,7 +14,11 @@ Figures:
   the summary): compile the scenario, check it, open the FMUs, verdicts, the summary file;
 - overhead end to end (1 worker): batch wall time / cases minus the mean master run: adds Dask's
   scheduling, pickling of the case and its record, and the client's bookkeeping;
-- speed-up: batch wall time with 1 worker / with 2 workers.
+- speed-up: batch wall time with 1 worker / with 2 workers;
+- the peer in the same run: the same speed-up of a plain CPU loop in 1 and 2 processes
+  (multiprocessing), measured just before and after the campaign batches. It says how much of
+  a second core the machine gave at that time; the campaign's speed-up is also printed
+  against it (an idle 2-core machine gives the loop ~2x).
 """
 from __future__ import annotations
 
@@ -58,14 +62,40 @@ def batch(workers: int, n: int, stop: float) -> dict:
         r - s for r, s in zip(run, sim)), "n": n}
 
 
+def _spin(_=None) -> float:
+    t = time.perf_counter()
+    x = 0
+    for i in range(4_000_000):
+        x += i
+    return time.perf_counter() - t
+
+
+def reference_speedup() -> float:
+    """Speed-up of 4 plain CPU loops in 2 processes over 1 (what the cores give right now)."""
+    from multiprocessing import get_context
+
+    t = time.perf_counter()
+    for _ in range(4):
+        _spin()
+    one = time.perf_counter() - t
+    with get_context("spawn").Pool(2) as pool:
+        pool.map(_spin, range(2))                          # start-up outside the timing
+        t = time.perf_counter()
+        pool.map(_spin, range(4), chunksize=1)
+        two = time.perf_counter() - t
+    return one / two
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", type=int, default=12)
     ap.add_argument("--stop", type=float, default=0.4)
     args = ap.parse_args()
     load_before = os.getloadavg()
+    ref_before = reference_speedup()
     one = batch(1, args.cases, args.stop)
     two = batch(2, args.cases, args.stop)
+    ref_after = reference_speedup()
     load_after = os.getloadavg()
     print(f"campaign throughput: {args.cases} cases of Case A (SRF-PLL), stop {args.stop} s, "
           f"step 50 us; {os.cpu_count()} cores")
@@ -77,7 +107,11 @@ def main() -> int:
               f"master run {r['sim']:.3f} s/case; overhead in the worker {r['in_worker']:.3f} s/case")
     end_to_end = one["wall"] / one["n"] - one["sim"]
     print(f"overhead end to end with 1 warm worker: {end_to_end:.3f} s/case (target < 0.2 s)")
-    print(f"speed-up 2 workers / 1 worker: {one['wall'] / two['wall']:.2f}x (target >= 1.8x)")
+    speedup = one["wall"] / two["wall"]
+    ref = 0.5 * (ref_before + ref_after)
+    print(f"speed-up 2 workers / 1 worker: {speedup:.2f}x (target >= 1.8x on an idle machine)")
+    print(f"peer: a plain CPU loop in 2 processes / 1 process: {ref_before:.2f}x before, "
+          f"{ref_after:.2f}x after; campaign speed-up / loop speed-up = {speedup / ref:.2f}")
     return 0
 
 
