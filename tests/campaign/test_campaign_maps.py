@@ -35,3 +35,24 @@ def test_worst_over_converters():
     assert worst(["synchronized", "loss of synchronism", "static error"]) == "loss of synchronism"
     assert worst(["synchronized", None]) == "failed"
     assert worst(["synchronized", "static error"]) == "static error"
+
+
+def test_existence_boundary_is_eq_12():
+    """With the fault current 0 - j1 p.u., a = -R_sum: the margin is U - (R_g + R_t + R_line),
+    R_g = 1/(SCR sqrt(1 + (X/R)^2)) on the 2 MVA rating, R_line = 5 km * 0.1153 ohm/km / 612.5 ohm."""
+    from pathlib import Path
+
+    import numpy as np
+
+    from harness.campaign.maps import existence_boundary
+
+    scenario = Path(__file__).resolve().parents[2] / "scenarios" / "campaign_a_strength.toml"
+    gx, gy, margin = existence_boundary(str(scenario), "grid.fault.residual", "grid.scr",
+                                        [0.05, 0.5], [2.0, 10.0], {})
+    # the grid spans the drawn cells (edges beyond the values): residual < 0 or SCR <= 0 there
+    # is not a valid scenario and stays NaN
+    valid = (gx[None, :] >= 0) & (gy[:, None] > 0)
+    assert np.array_equal(np.isfinite(margin), valid)
+    x, y = np.broadcast_arrays(gx[None, :], gy[:, None])
+    r_sum = 1 / (y[valid] * math.sqrt(10.0)) + 0.002 + 5 * 0.1153 / 612.5
+    np.testing.assert_allclose(margin[valid], x[valid] - r_sum, rtol=0, atol=1e-12)

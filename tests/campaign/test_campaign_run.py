@@ -166,6 +166,10 @@ values = [0.3]
         rows = by_mode[mode]
         assert (rows["status"] == "failed").all()
         assert rows["error"].str.contains(reason).all(), (mode, list(rows["error"]))
+    assert main(["report", str(out)]) == 0
+    report = (out / "report.md").read_text()
+    assert "5 cases, 5 with a record, 1 ran, 4 failed" in report and "### Failed cases" in report
+    assert "worker lost" in report and "`converters.vsc1.parameters.fail_mode` = segfault" in report
 
 
 def test_report_and_maps(random_campaign, capsys):
