@@ -2,6 +2,7 @@
 complete on Dask, write the cases table and the maps. Exit status 0 when every case ran."""
 from __future__ import annotations
 
+import contextlib
 import json
 import shutil
 import sys
@@ -23,6 +24,7 @@ class Progress:
 
     def __init__(self, total: int, done: int, quiet: bool):
         self.total, self.done, self.failed, self.quiet = total, done, 0, quiet
+        self._initial = done                     # complete before this run (--resume)
         self.start = time.perf_counter()
         self.bar = None
         self._next = 0.1
@@ -42,8 +44,11 @@ class Progress:
             self.bar.update(1)
         elif not self.quiet and self.done / self.total >= self._next:
             self._next = (int(self.done / self.total * 10) + 1) / 10
+            elapsed = time.perf_counter() - self.start
+            ran = self.done - self._initial
+            eta = elapsed / ran * (self.total - self.done) if ran else 0.0
             print(f"campaign: {self.done}/{self.total} cases, {self.failed} failed, "
-                  f"{time.perf_counter() - self.start:.0f} s", file=sys.stderr)
+                  f"{elapsed:.0f} s, about {eta:.0f} s to go", file=sys.stderr)
 
     def close(self) -> None:
         if self.bar is not None:
@@ -62,33 +67,34 @@ def run_campaign(loaded: LoadedScenario, out: Path, *, workers: int | None = Non
     unique: dict[str, Case] = {}
     for case in cases:
         unique.setdefault(case.id, case)
-    out.mkdir(parents=True, exist_ok=True)
     earlier = load_records(out) if resume else {}
-    if resume:
-        records = {k: r for k, r in earlier.items() if k in unique}
-    else:
-        records = {}
-        (out / RECORDS).unlink(missing_ok=True)
-        for stale in (CASES_FOLDER, MAPS):
-            shutil.rmtree(out / stale, ignore_errors=True)
-        for stale in (critical.CRITICAL_CSV, critical.CRITICAL_PARQUET):
-            (out / stale).unlink(missing_ok=True)
+    records = {k: r for k, r in earlier.items() if k in unique}
     complete = {k for k, r in records.items() if r.get("status") == "ok"}
     todo = [c for k, c in unique.items() if k not in complete]
-    write_definition(loaded, cases, params, out)
     say(f"campaign: {len(cases)} cases ({len(unique)} distinct), {len(complete)} complete "
         f"already, {len(todo)} to run")
     if tasks:
         say(f"campaign: {len(tasks)} search{'es' if len(tasks) != 1 else ''} "
             f"(at most {critical.budget(tasks)} runs, fewer where they share runs)")
-    progress = Progress(len(unique), len(complete), quiet)
     crit = None
     searches = None
-    try:
-        if todo or tasks:
-            n = workers or campaign.workers
-            with CampaignRunner(out, workers=n, scheduler=scheduler, keep=campaign.keep,
-                                case_timeout=campaign.case_timeout) as runner:
+    with contextlib.ExitStack() as stack:
+        runner = None
+        if todo or tasks:                     # the cluster first: nothing is written if it fails
+            runner = stack.enter_context(CampaignRunner(
+                out, workers=workers or campaign.workers, scheduler=scheduler,
+                keep=campaign.keep, case_timeout=campaign.case_timeout))
+        out.mkdir(parents=True, exist_ok=True)
+        if not resume:
+            (out / RECORDS).unlink(missing_ok=True)
+            for stale in (CASES_FOLDER, MAPS):
+                shutil.rmtree(out / stale, ignore_errors=True)
+            for stale in (critical.CRITICAL_CSV, critical.CRITICAL_PARQUET):
+                (out / stale).unlink(missing_ok=True)
+        write_definition(loaded, cases, params, out)
+        progress = Progress(len(unique), len(complete), quiet)
+        try:
+            if runner is not None:
                 for case in todo:
                     runner.submit(case)
                 # searches step as their cases finish, sharing the workers with the grid
@@ -101,13 +107,13 @@ def run_campaign(loaded: LoadedScenario, out: Path, *, workers: int | None = Non
                         records[case.id] = record
                         progress(case, record)
                     searches.offer(case, record)
-    finally:
-        progress.close()
-        df = table.frame(cases, records, params)
-        table.write(df, out)
-        if tasks:
-            crit = critical.frame(tasks)
-            critical.write(crit, out)
+        finally:
+            progress.close()
+            df = table.frame(cases, records, params)
+            table.write(df, out)
+            if tasks:
+                crit = critical.frame(tasks)
+                critical.write(crit, out)
     from harness.campaign.maps import draw_maps
     files = draw_maps(df, load_definition(out), out / MAPS, critical=crit)
     failed = sorted({c.id for c in cases if records.get(c.id, {}).get("status") != "ok"})
