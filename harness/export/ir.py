@@ -244,6 +244,11 @@ class FlatModel:
     #: default of the FMU's maximum internal RK4 step (model annotation)
     max_step: float = 1e-4
     default_experiment: dict[str, float] = field(default_factory=dict)  # startTime, stopTime, stepSize
+    #: relations (``Binary`` with <, <=, >, >=) whose changes the runtime locates inside
+    #: the internal step as state events (see `harness.export.frontend.state_events`)
+    zero_crossings: list[Expr] = field(default_factory=list)
+    #: continuous variables read with pre() in when-clauses (their left limit at the event)
+    pre_continuous: list[str] = field(default_factory=list)
 
     def variable(self, name: str) -> Variable:
         for v in self.variables:

@@ -94,8 +94,8 @@ def test_reinit_pre_and_time_in_when(fmus, tmp_path):
     try:
         d.init()
         run_to(d, 0.3, 0.01)
-        # der(x) = 1 from 0; the condition x > 0.2505 is seen at the first internal boundary
-        # after the crossing (maxStep 1e-3): t = 0.251, where x is reset: x(0.3) = 0.049
+        # der(x) = 1 from 0; the condition noEvent(x > 0.2505) is not located as a state
+        # event: it is seen at the first internal boundary after the crossing (maxStep 1e-3): t = 0.251, where x is reset: x(0.3) = 0.049
         assert (d.get("resets"), d.get("lastReset")) == (1, pytest.approx(0.251, abs=1e-12))
         assert d.get("y") == pytest.approx(0.049, abs=1e-9)
         run_to(d, 0.6, 0.01)

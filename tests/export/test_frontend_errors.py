@@ -504,15 +504,14 @@ CASES = {
         package P
           model M
             Real x(start = 1);
-            discrete Real a(start = 0);
+            Real a;
           equation
             der(x) = -x;
-            when x < 0.5 then
-              a = pre(x);
-            end when;
+            a = pre(x);
           end M;
         end P;
-        """, 7, "pre(x): 'x' is continuous"),
+        """, 7, "pre(x): 'x' is continuous; pre() of a continuous variable is allowed only "
+                "inside a when-clause"),
     "function without output": ("""
         package P
           function f

@@ -35,9 +35,28 @@ def _fmi_headers() -> dict[str, bytes]:
                         "reinstall fmpy") from exc
 
 
-def _runtime() -> dict[str, bytes]:
+def _runtime(model: FlatModel) -> dict[str, bytes]:
     base = resources.files(__package__) / "runtime"
-    return {name: (base / name).read_bytes() for name in RUNTIME_FILES}
+    events = bool(model.zero_crossings or model.pre_continuous)
+    return {name: runtime_variant((base / name).read_bytes(), events) for name in RUNTIME_FILES}
+
+
+_BEGIN, _END = b"/* GS_STATE_EVENTS_BEGIN */\n", b"/* GS_STATE_EVENTS_END */\n"
+
+
+def runtime_variant(text: bytes, state_events: bool) -> bytes:
+    """The runtime as shipped: the state-event parts (between marker lines) only in
+    models that have zero crossings or pre() of continuous variables, so the runtime
+    of every other model stays what it was before state events existed."""
+    out, pos = [], 0
+    while (start := text.find(_BEGIN, pos)) >= 0:
+        end = text.index(_END, start)
+        out.append(text[pos:start])
+        if state_events:
+            out.append(text[start + len(_BEGIN):end])
+        pos = end + len(_END)
+    out.append(text[pos:])
+    return b"".join(out)
 
 
 def _platform_folder() -> str:
@@ -52,7 +71,7 @@ def fmu_files(model: FlatModel) -> dict[str, bytes]:
     table = build_table(model)
     xml = model_description.generate(model, table)
     model_c = codegen.generate_model_c(model, table)
-    runtime = _runtime()
+    runtime = _runtime(model)
     headers = _fmi_headers()
     digest = hashlib.sha256()
     for part in (xml.encode(), model_c.encode(), *runtime.values(), *headers.values()):

@@ -420,4 +420,16 @@ def generate_model_c(model: FlatModel, table: VariableTable, guid: str = GUID_PL
         whens.append("    }")
     fn("gs_model_conditions", "conditions of the when-branches", conds)
     fn("gs_model_when", "when-branches whose condition became true (first one per clause)", whens)
+    if model.zero_crossings or model.pre_continuous:
+        out += _relations(g, scope, model)
     return "\n".join(out)
+
+
+def _relations(g: "_Gen", scope: _Scope, model: FlatModel) -> list[str]:
+    """The zero-crossing relations for the runtime's state-event search."""
+    lines = [f"const int gs_n_relations = {len(model.zero_crossings)};", "",
+             "/* relations located as state events */",
+             "void gs_model_relations(gs_model *m, int *rel)", "{"]
+    lines += [f"    rel[{k}] = ({g.expr(r, scope)}) != 0;" for k, r in enumerate(model.zero_crossings)]
+    lines += ["    (void)m;", "    (void)rel;", "}", ""]
+    return lines

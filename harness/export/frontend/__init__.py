@@ -24,7 +24,9 @@ def load_model(source: str | Path | list, model: str,
     from .flatten import flatten
     from .model import Builder
     from .parse import parse_sources
+    from .state_events import add_state_events
 
     tree, parsed = parse_sources(source, check_parse_tree)
     cls, flat, functions = flatten(tree, model, {f: text for f, _, text in parsed})
-    return Builder(tree, cls, flat, functions, model, overrides or {}).build()
+    builder = Builder(tree, cls, flat, functions, model, overrides or {})
+    return add_state_events(builder.build(), builder._scope.no_event)

@@ -200,20 +200,27 @@ def assemble(b, col, initial, algorithms, functions) -> ir.FlatModel:
     for a in col.asserts:
         check_reads(refs(a.cond), None)
 
-    def check_pre(names, pos):
+    def check_pre(names, pos, in_when=False):
         for p in sorted(names):
-            if p not in discrete:
-                fail(pos, f"pre({p}): '{p}' is "
-                          f"{'a ' + kind[p] if kind.get(p) != 'var' else 'continuous'}; "
-                          "pre() is for discrete variables (assigned in when-clauses, "
-                          "Integer, Boolean or declared 'discrete')")
+            if p in discrete or (in_when and kind.get(p) in ("var", "input")):
+                continue
+            if kind.get(p) in ("var", "input"):
+                fail(pos, f"pre({p}): '{p}' is continuous; pre() of a continuous "
+                          "variable is allowed only inside a when-clause (its left limit "
+                          "at the event); elsewhere pre() is for discrete variables "
+                          "(assigned in when-clauses, Integer, Boolean or declared "
+                          "'discrete')")
+            fail(pos, f"pre({p}): '{p}' is a {kind.get(p)}; "
+                      "pre() is for discrete variables (assigned in when-clauses, "
+                      "Integer, Boolean or declared 'discrete')")
 
     for e in col.equations:
         if isinstance(e, ScalarEq):
             check_pre(refs(e.lhs, pre=True) | refs(e.rhs, pre=True), e.pos)
     for w, clause in zip(all_whens, when_clauses):
         for cond, body in clause.branches:
-            check_pre(refs(cond, pre=True) | stmt_reads(body, pre=True), w.pos)
+            check_pre(stmt_reads(body, pre=True), w.pos, in_when=True)
+            check_pre(refs(cond, pre=True), w.pos)
     for a in algorithms:
         check_pre(stmt_reads(a.statements, pre=True), a.pos)
     for e in initial.equations:

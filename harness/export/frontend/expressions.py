@@ -62,10 +62,29 @@ class Scope:
     #: names of parameters referenced (to classify calculated parameters)
     on_ref: Callable[[str], None] | None = None
 
+    #: relations written inside noEvent(...), by id (see `_mark_no_event`)
+    no_event: dict[int, ir.Expr] = field(default_factory=dict)
+
     def with_env(self, **env) -> "Scope":
         s = Scope(**{**self.__dict__})
         s.env = {**self.env, **env}
         return s
+
+
+def _mark_no_event(marked: dict, value) -> None:
+    """Remember the relations inside noEvent(...) by identity (IR nodes compare by
+    value); `state_events` leaves them out of the zero crossings. The dict keeps the
+    nodes alive, so their ids stay unique."""
+    stack = list(value) if isinstance(value, list) else [value]
+    while stack:
+        e = stack.pop()
+        if isinstance(e, ir.Binary):
+            marked[id(e)] = e
+        for child in getattr(e, "__dict__", {}).values():
+            if isinstance(child, tuple):
+                stack.extend(child)
+            elif isinstance(child, (ir.Unary, ir.Binary, ir.Call, ir.IfExpr)):
+                stack.append(child)
 
 
 def _cref_parts(cref: ast.ComponentRef):
@@ -360,7 +379,10 @@ class Converter:
             return s.samples[key]
         if fname in ("noEvent", "smooth"):
             need(1 if fname == "noEvent" else 2)
-            return self.conv(args[-1])
+            value = self.conv(args[-1])
+            if fname == "noEvent":
+                _mark_no_event(s.no_event, value)
+            return value
         if fname in ("sum", "product"):
             need(1)
             a = self.conv(args[0])

@@ -388,6 +388,10 @@ static int gs_boundary(gs_model *m, int any_sample)
     }
     if (event) {
         gs_log_event(m, "event at t = %.16g%s", m->h->time, any_sample ? " (sample)" : "");
+/* GS_STATE_EVENTS_BEGIN */
+        /* pre() of a continuous variable is its left limit: its value now */
+        for (k = 0; k < in->n_real; k++) if (!in->real_discrete[k]) m->pre_r[k] = m->r[k];
+/* GS_STATE_EVENTS_END */
         if (!gs_event_iteration(m)) return 0;
         if (!gs_leave_event(m)) return 0;
     }
@@ -466,6 +470,73 @@ static int gs_rk4(gs_model *m, double dt)
     return 1;
 }
 
+/* GS_STATE_EVENTS_BEGIN */
+
+/* State events. Before a substep from the current time: remember the states
+ * and the values of the zero-crossing relations. */
+static int gs_zc_start(gs_model *m)
+{
+    const gs_model_info *in = m->info;
+    int k;
+    m->failed = 0;
+    for (k = 0; k < in->n_states; k++) m->zc_x[k] = m->r[in->state_vr[k]];
+    gs_inputs_now(m);
+    gs_model_equations(m);
+    if (m->failed) return 0;
+    gs_model_relations(m, m->zc_rel0);
+    return !m->failed;
+}
+
+/* After the RK4 substep from t0 to *t1 (states and time at *t1): 1 if a relation
+ * changed its value on the way, 0 if not, -1 on error. On a change the first
+ * time at which any relation differs from its value at t0 is located by
+ * bisection on the substep length, each trial a fresh RK4 step from t0 (so the
+ * state at the event is the one the integrator gives there), until the bracket
+ * is below GS_ZC_TOL of the substep; the states are left at the right end of the
+ * bracket (the first time known to be past the crossing), which is *t1 then. */
+#define GS_ZC_TOL 1e-13
+static int gs_zc_changed(gs_model *m)
+{
+    int k;
+    m->failed = 0;
+    gs_inputs_now(m);
+    gs_model_equations(m);
+    if (m->failed) return -1;
+    gs_model_relations(m, m->zc_rel1);
+    if (m->failed) return -1;
+    for (k = 0; k < gs_n_relations; k++) if (m->zc_rel1[k] != m->zc_rel0[k]) return 1;
+    return 0;
+}
+
+static int gs_zc_trial(gs_model *m, double t0, double tau)
+{
+    const gs_model_info *in = m->info;
+    int k;
+    for (k = 0; k < in->n_states; k++) m->r[in->state_vr[k]] = m->zc_x[k];
+    m->h->time = t0;
+    if (tau > 0 && !gs_rk4(m, tau)) return -1;
+    m->h->time = t0 + tau;
+    return gs_zc_changed(m);
+}
+
+static int gs_zc_locate(gs_model *m, double t0, double *t1)
+{
+    double lo = 0.0, hi = *t1 - t0, tol = GS_ZC_TOL * hi;
+    int c = gs_zc_changed(m), iter;
+    if (c <= 0) return c;
+    for (iter = 0; iter < 200 && hi - lo > tol; iter++) {
+        double mid = 0.5 * (lo + hi);
+        c = gs_zc_trial(m, t0, mid);
+        if (c < 0) return -1;
+        if (c) hi = mid; else lo = mid;
+    }
+    if (gs_zc_trial(m, t0, hi) < 0) return -1;
+    gs_log_event(m, "state event located in [%.17g, %.17g]", t0 + lo, t0 + hi);
+    *t1 = t0 + hi;
+    return 1;
+}
+
+/* GS_STATE_EVENTS_END */
 /* ------------------------------------------------------------------------ */
 /* FMI 2.0 interface                                                        */
 /* ------------------------------------------------------------------------ */
@@ -568,6 +639,16 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     m->dr = (double *)calloc((size_t)(in->n_real > 0 ? in->n_real : 1), sizeof(double));
     m->u_base = (double *)calloc((size_t)(in->n_inputs > 0 ? in->n_inputs : 1), sizeof(double));
     m->input_index = (int *)calloc((size_t)(in->n_real > 0 ? in->n_real : 1), sizeof(int));
+/* GS_STATE_EVENTS_BEGIN */
+    m->zc_x = (double *)calloc(ns, sizeof(double));
+    m->zc_rel0 = (int *)calloc((size_t)(gs_n_relations > 0 ? gs_n_relations : 1), sizeof(int));
+    m->zc_rel1 = (int *)calloc((size_t)(gs_n_relations > 0 ? gs_n_relations : 1), sizeof(int));
+    if (!m->zc_x || !m->zc_rel0 || !m->zc_rel1) {
+        gs_error(m, "fmi2Instantiate: out of memory");
+        fmi2FreeInstance(m);
+        return NULL;
+    }
+/* GS_STATE_EVENTS_END */
     if (!m->block || !m->x0 || !m->k1 || !m->k2 || !m->k3 || !m->k4 || !m->reinit_value ||
         !m->reinit_set || !m->dr || !m->u_base || !m->input_index || !m->instance_name) {
         gs_error(m, "fmi2Instantiate: out of memory");
@@ -600,6 +681,11 @@ void fmi2FreeInstance(fmi2Component c)
     free(m->dr);
     free(m->u_base);
     free(m->input_index);
+/* GS_STATE_EVENTS_BEGIN */
+    free(m->zc_x);
+    free(m->zc_rel0);
+    free(m->zc_rel1);
+/* GS_STATE_EVENTS_END */
     free(m->instance_name);
     free(m);
 }
@@ -1090,7 +1176,18 @@ static fmi2Status gs_do_step(gs_model *m, double currentCommunicationPoint, doub
             else if (at_grid) next = grid;                /* an instant at the substep end */
             if (next < h->time) next = h->time;           /* never step back in time */
             if (next > h->time) {
+/* GS_STATE_EVENTS_BEGIN */
+                const double t0 = h->time;
+                int found;
+                if (!gs_zc_start(m)) return gs_enter_error(m);
+/* GS_STATE_EVENTS_END */
                 if (!gs_rk4(m, next - h->time)) return gs_enter_error(m);
+/* GS_STATE_EVENTS_BEGIN */
+                h->time = next;
+                found = gs_zc_locate(m, t0, &next);
+                if (found < 0) return gs_enter_error(m);
+                if (found) at_grid = 0;   /* the rest of the substep follows the event */
+/* GS_STATE_EVENTS_END */
             }
             h->time = next;
             for (s = 0; s < in->n_samples; s++) {

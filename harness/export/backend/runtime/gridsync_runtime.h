@@ -92,6 +92,10 @@ typedef struct gs_model {
     double *u_base;          /* inputs at the communication point of the running fmi2DoStep */
     int *input_index;        /* Real value reference -> position in info->input_vr, or -1 */
     double t_c;              /* that communication point */
+/* GS_STATE_EVENTS_BEGIN */
+    double *zc_x;            /* states at the start of the substep being searched */
+    int *zc_rel0, *zc_rel1;  /* zero-crossing relations there and at a trial time */
+/* GS_STATE_EVENTS_END */
     int extrapolating;       /* inside fmi2DoStep with a non-zero input derivative */
     int failed;              /* set by gs_fail() during an evaluation */
     /* FMI environment */
@@ -120,6 +124,11 @@ void gs_model_conditions(gs_model *m);
 void gs_model_when(gs_model *m);
 /* d/dt of the equations into m->dr; m->dr holds the states' der(x) and the inputs' du/dt */
 void gs_model_output_derivatives(gs_model *m);
+/* GS_STATE_EVENTS_BEGIN */
+/* relations located as state events (zero crossings), into rel[0 .. gs_n_relations-1] */
+extern const int gs_n_relations;
+void gs_model_relations(gs_model *m, int *rel);
+/* GS_STATE_EVENTS_END */
 
 /* ---- provided by the runtime, used by the generated code ---- */
 /* report an error (assert, domain, ...): logs it and sets m->failed */

@@ -32,7 +32,7 @@ package E2E "models for the end-to-end exporter tests (Modelica -> FMU -> fmpy)"
     end when;
   end Counter;
 
-  model Sawtooth "der(x) = 1, reset to 0 by reinit when x exceeds 0.2505"
+  model Sawtooth "der(x) = 1, reset to 0 by reinit when x exceeds 0.2505 (noEvent: seen at a step boundary)"
     Real x(start = 0);
     output Real y;
     output Integer resets(start = 0);
@@ -40,7 +40,7 @@ package E2E "models for the end-to-end exporter tests (Modelica -> FMU -> fmpy)"
   equation
     der(x) = 1;
     y = x;
-    when x > 0.2505 then
+    when noEvent(x > 0.2505) then
       reinit(x, 0);
       resets = pre(resets) + 1;
       lastReset = time;
