@@ -23,6 +23,17 @@ def _text(ctx) -> str:
     return text if len(text) <= 80 else text[:77] + "..."
 
 
+def _find(ctx, kind, pred):
+    """The first descendant of ``ctx`` of type ``kind`` for which ``pred`` holds."""
+    stack = [ctx]
+    while stack:
+        node = stack.pop(0)
+        if isinstance(node, kind) and pred(node):
+            return node
+        stack.extend(node.getChildren() if hasattr(node, "getChildren") else [])
+    return None
+
+
 class _Checker(ModelicaListener):
     def __init__(self, fname: str):
         self.fname = fname
@@ -57,8 +68,34 @@ class _Checker(ModelicaListener):
                             "write a for-loop or sum over an expanded array")
 
     def enterConnect_clause(self, ctx):  # noqa: N802
-        self._fail(ctx, "connect(...) is not supported; wire sub-components with "
-                        "explicit equations such as 'b.u = a.y;'")
+        parent = ctx.parentCtx
+        while parent is not None and not isinstance(parent, (P.When_equationContext,
+                                                             P.Equation_sectionContext)):
+            parent = parent.parentCtx
+        if isinstance(parent, P.When_equationContext) or \
+                (parent is not None and parent.INITIAL() is not None):
+            self._fail(ctx, "connect(...) belongs in the equation section, not in a "
+                            "when-equation or 'initial equation'")
+
+    def _check_connector(self, ctx, spec):
+        """Causal short connectors only: 'connector RealInput = input Real;'."""
+        flow = _find(ctx, P.Type_prefixContext,
+                     lambda t: t.getText().startswith(("flow", "stream")))
+        if flow is not None:
+            self._fail(flow, "'flow'/'stream' variables (acausal connectors) are not "
+                             "supported: the subset has causal connectors only, e.g. "
+                             "'connector RealInput = input Real;' and "
+                             "'connector RealOutput = output Real;'")
+        if not isinstance(spec, P.Class_spec_baseContext):
+            self._fail(ctx, "a connector with a body is not supported; declare causal "
+                            "short connectors such as 'connector RealInput = input Real;'")
+        prefix = spec.base_prefix().getText()
+        base = spec.component_reference().getText()
+        if prefix not in ("input", "output") or base not in ("Real", "Integer", "Boolean") \
+                or spec.class_modification() is not None:
+            self._fail(ctx, f"connector '{_text(ctx)}' is not supported; the subset has "
+                            "'connector NAME = input Real;' / '= output Real;' (or "
+                            "Integer, Boolean), without modifiers or dimensions")
 
     def _check_element_prefixes(self, ctx):
         text = " ".join(t.getText() for t in (ctx.REDECLARE(), ctx.INNER(), ctx.OUTER())
@@ -101,11 +138,10 @@ class _Checker(ModelicaListener):
             self._fail(ctx, f"type alias '{_text(ctx)}' is not supported (pymoca "
                             "drops the input/output/parameter prefixes of components "
                             "declared with it); declare 'Real v(unit=\"V\")' instead")
+        if kind == "connector":
+            self._check_connector(ctx, spec)
+            return
         if kind not in SUPPORTED_CLASSES:
-            if kind == "connector" and isinstance(spec, P.Class_spec_baseContext):
-                self._fail(ctx, f"short-class causal connector '{_text(ctx)}' is not "
-                                "supported (pymoca loses its causality); declare "
-                                "'input Real u;' / 'output Real y;' directly")
             self._fail(ctx, f"class kind '{kind}' is not supported; the subset has "
                             f"{', '.join(SUPPORTED_CLASSES)}")
         if isinstance(spec, P.Class_spec_baseContext):
@@ -126,8 +162,9 @@ class _Checker(ModelicaListener):
         text = ctx.getText()
         for word in ("flow", "stream"):
             if text.startswith(word):
-                self._fail(ctx, f"'{word}' variables are not supported (no connectors); "
-                                "use explicit equations")
+                self._fail(ctx, f"'{word}' variables (acausal connectors) are not "
+                                "supported: the subset has causal connectors only, e.g. "
+                                "'connector RealInput = input Real;'")
 
     def enterComposition(self, ctx):  # noqa: N802
         for child in ctx.getChildren():

@@ -78,6 +78,7 @@ class EquationCollector:
         pos = pos_of(eq) or pos_of(getattr(eq, "right", None)) or \
             pos_of(getattr(eq, "left", None)) or pos
         if isinstance(eq, ast.Equation):
+            first = len(out.equations)
             c = Converter(scope, pos)
             lhs, rhs = c.conv(eq.left), c.conv(eq.right)
             if isinstance(lhs, list) != isinstance(rhs, list):
@@ -89,6 +90,9 @@ class EquationCollector:
                 out.equations.extend(ScalarEq(a, b, pos) for a, b in zip(lhs, rhs))
             else:
                 out.equations.append(ScalarEq(lhs, rhs, pos))
+            if "_connect" in eq.__dict__:     # see connectors.py
+                for se in out.equations[first:]:
+                    se.connect = eq.__dict__["_connect"]
         elif isinstance(eq, ast.ForEquation):
             for env_scope in _for_envs(eq, scope, pos):
                 for sub in eq.equations:

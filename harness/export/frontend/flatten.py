@@ -33,7 +33,7 @@ def _keep_declaration_info():
         sym = original(isym)
         ref = getattr(isym, "ast_ref", None)
         if ref is not None:
-            for key in ("_pos", "_annotation"):
+            for key in ("_pos", "_annotation", "_causality"):
                 if key in ref.__dict__:
                     sym.__dict__[key] = ref.__dict__[key]
             if "_rawdims" in ref.__dict__:

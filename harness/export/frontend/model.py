@@ -10,6 +10,7 @@ from harness.export import ir
 from . import functions as fn
 from .annotations import EVALUATE_RE
 from .assemble import assemble
+from .connectors import check_connections
 from .constants import PackageConstants
 from .equations import EquationCollector, collect_algorithms
 from .errors import ModelicaError, fail, pos_of, where
@@ -96,6 +97,7 @@ class Builder:
                                         "equation'; use 'when initial() then'")
         algorithms, self.when_statements = collect_algorithms(self.flat.statements,
                                                               self._scope)
+        check_connections(collected, algorithms, self.when_statements, self.decls, self.cls)
         functions = fn.callees_first([fn.convert(name, c, self._scope,
                                                  pos_of(find_class(self.tree, name)))
                                       for name, c in self.flat_functions.items()])

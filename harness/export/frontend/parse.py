@@ -58,6 +58,17 @@ def _stamp_declarations(listener: pm_parser.ASTListener) -> None:
             node.__dict__["_rawdims"] = copy.deepcopy(node.dimensions)
 
 
+def _stamp_connectors(listener: pm_parser.ASTListener) -> None:
+    # pymoca drops the input/output of 'connector RealInput = input Real;': keep it
+    for ctx, node in listener.ast.items():
+        if isinstance(ctx, ModelicaParser.Class_definitionContext) and \
+                isinstance(node, ast.Class) and node.type == "connector":
+            spec = ctx.class_specifier()
+            if isinstance(spec, ModelicaParser.Class_spec_baseContext):
+                node.__dict__["_causality"] = spec.base_prefix().getText()
+                node.__dict__["_base"] = spec.component_reference().getText()
+
+
 def _fix_prefixes(listener: pm_parser.ASTListener) -> None:
     # pymoca splits the prefix text on spaces, but ANTLR's getText() has none:
     # 'discrete output Real y' would get the single prefix 'discreteoutput'
@@ -117,6 +128,7 @@ def parse_text(text: str, fname: str, check=None):
     _stamp_positions(ast_listener, fname)
     _stamp_declarations(ast_listener)
     _stamp_algorithm_sections(ast_listener)
+    _stamp_connectors(ast_listener)
     _fix_ranges(ast_listener)
     _fix_prefixes(ast_listener)
     return pm_parser.file_to_tree(ast_listener.file_node), parse_tree
