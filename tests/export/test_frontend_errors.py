@@ -65,9 +65,9 @@ CASES = {
           end M;
         end P;
         """, 4, "has a default value"),
-    "short-class connector": ("""
+    "short-class connector with a modifier": ("""
         package P
-          connector RealInput = input Real;
+          connector RealInput = input Real(unit = "V");
           model M
             RealInput u;
             output Real y;
@@ -75,7 +75,7 @@ CASES = {
             y = u;
           end M;
         end P;
-        """, 2, "short-class causal connector"),
+        """, 2, "without modifiers or dimensions"),
     "connect": ("""
         package P
           model A
@@ -90,7 +90,7 @@ CASES = {
             connect(a.y, b.y);
           end M;
         end P;
-        """, 11, "connect(...) is not supported"),
+        """, 11, "connect(a.y, b.y) connects two outputs"),
     "inner": ("""
         package P
           model M

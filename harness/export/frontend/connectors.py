@@ -150,11 +150,36 @@ def _decl_of(decls: dict, name: str):
     return d
 
 
+def _otherwise_defined(collected, algorithms, when_statements) -> set[str]:
+    """Names some non-connect equation, algorithm or when-clause could define."""
+    defined: set[str] = set()
+    for se in collected.equations:
+        if getattr(se, "connect", None) is not None:
+            continue
+        for side in (getattr(se, "lhs", None), getattr(se, "rhs", None)):
+            if isinstance(side, ir.Ref):
+                defined.add(side.name)
+    for a in algorithms:
+        defined.update(a.outputs)
+    for w in when_statements:
+        defined.update(w.assigned)
+    for w in collected.whens:
+        for _, items in w.branches:
+            defined.update(it.lhs.name for it in items
+                           if isinstance(getattr(it, "lhs", None), ir.Ref))
+    return defined
+
+
 def check_connections(collected, algorithms, when_statements, decls: dict, cls) -> None:
-    """File:line errors for wrong connections and unconnected sub-component inputs."""
+    """File:line errors for wrong connections and unconnected sub-component inputs.
+
+    A variable can be a sink in one connect and a source in another: ``sub.u`` is
+    driven from outside ``sub`` and drives inside it. The source of a connection set
+    is the member that is a source somewhere and a sink nowhere."""
     sets = _Sets()
-    sources: dict[str, tuple[str, str]] = {}     # set root -> (name, description)
-    first: dict[str, tuple] = {}                 # set root -> (pos, connect text)
+    roles: dict[str, set[str]] = {}
+    what: dict[str, str] = {}
+    where_: dict[str, tuple] = {}                # name -> (pos, connect text) of its first connect
     for se in collected.equations:
         info = getattr(se, "connect", None)
         if info is None:
@@ -172,49 +197,35 @@ def check_connections(collected, algorithms, when_statements, decls: dict, cls) 
         if ra == rb == "source":
             fail(pos, f"{text} connects two outputs (signal sources): {wa} and {wb}; an "
                       "output may drive inputs but not another output")
-        ra_root, rb_root = sets.find(a), sets.find(b)
-        merged_sources = [sources[r] for r in {ra_root, rb_root} if r in sources]
-        merged_sources += [(n, w) for n, r, w in sides if r == "source"]
-        names = {n for n, _ in merged_sources}
-        if len(names) > 1:
-            two = sorted(merged_sources)
-            fail(pos, f"{text} joins two outputs (signal sources) in one connection: "
-                      f"{two[0][1]} and {two[-1][1]}")
-        kept = first.get(ra_root) or first.get(rb_root) or (pos, text)
+        for n, r, w in sides:
+            roles.setdefault(n, set()).add(r)
+            what.setdefault(n, w)
+            where_.setdefault(n, (pos, text))
         sets.union(a, b)
-        root = sets.find(b)
-        first[root] = kept
-        if merged_sources:
-            sources[root] = merged_sources[0]
-    for name in list(sets.parent):
-        root = sets.find(name)
-        if root not in sources:
-            pos, text = first[root]
+    defined = _otherwise_defined(collected, algorithms, when_statements)
+    groups: dict[str, list[str]] = {}
+    for n in roles:
+        groups.setdefault(sets.find(n), []).append(n)
+    for names in groups.values():
+        sources = [n for n in names if roles[n] == {"source"}]
+        if len(sources) > 1:
+            pos, text = max((where_[n] for n in sources), key=lambda p: (p[0] or ("", 0))[1])
+            fail(pos, f"{text} joins two outputs (signal sources) in one connection: "
+                      f"{what[sources[0]]} and {what[sources[1]]}")
+        if not sources and not set(names) & defined:
+            pos, text = where_[names[0]]
             fail(pos, f"{text} connects two inputs (signal sinks) and no output drives "
                       "them; connect an output (or an input of the enclosing class) to them")
-    _check_unconnected(collected, algorithms, when_statements, decls, set(sets.parent), cls)
+    driven = defined | {n for n, r in roles.items() if "sink" in r}
+    _check_unconnected(decls, driven, cls)
 
 
-def _check_unconnected(collected, algorithms, when_statements, decls, connected: set,
-                       cls) -> None:
-    defined = set(connected)
-    for se in collected.equations:
-        for side in (getattr(se, "lhs", None), getattr(se, "rhs", None)):
-            if isinstance(side, ir.Ref):
-                defined.add(side.name)
-    for a in algorithms:
-        defined.update(a.outputs)
-    for w in when_statements:
-        defined.update(w.assigned)
-    for w in collected.whens:
-        for _, items in w.branches:
-            defined.update(it.lhs.name for it in items
-                           if isinstance(getattr(it, "lhs", None), ir.Ref))
+def _check_unconnected(decls, driven: set, cls) -> None:
     for d in decls.values():
         if "." not in d.name or _io(d) != "input":
             continue
         for n in d.scalars():
-            if n not in defined:
+            if n not in driven:
                 comp = d.name.rsplit(".", 1)[0]
                 top = cls.symbols.get(d.name.split(".", 1)[0])
                 pos = pos_of(top) if top is not None and pos_of(top) else d.pos
