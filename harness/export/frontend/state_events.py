@@ -16,6 +16,7 @@ from __future__ import annotations
 from harness.export import ir
 
 from .causalize import stmt_reads
+from .evaluate import refs
 
 RELATIONS = ("<", "<=", ">", ">=")
 
@@ -36,23 +37,6 @@ def _relations(e, out: list, no_event: dict) -> None:
             _relations(x, out, no_event)
 
 
-def _reads(e, out: set) -> set:
-    if isinstance(e, ir.Ref):
-        out.add(e.name)
-    elif isinstance(e, ir.Unary):
-        _reads(e.arg, out)
-    elif isinstance(e, ir.Binary):
-        _reads(e.left, out)
-        _reads(e.right, out)
-    elif isinstance(e, ir.Call):
-        for a in e.args:
-            _reads(a, out)
-    elif isinstance(e, ir.IfExpr):
-        for x in (e.cond, e.then, e.else_):
-            _reads(x, out)
-    return out
-
-
 def add_state_events(model: ir.FlatModel, no_event: dict) -> ir.FlatModel:
     """Fill `model.zero_crossings` and `model.pre_continuous` (in place)."""
     continuous = {v.name for v in model.variables
@@ -67,7 +51,7 @@ def add_state_events(model: ir.FlatModel, no_event: dict) -> ir.FlatModel:
             _relations(b.value, candidates, no_event)
     found: list[ir.Binary] = []
     for r in candidates:
-        if _reads(r, set()) & continuous and r not in found:
+        if refs(r) & continuous and r not in found:
             found.append(r)
     model.zero_crossings = found
     pre = set()

@@ -30,6 +30,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+/* GS_STATE_EVENTS_BEGIN */
+#include <float.h>
+/* GS_STATE_EVENTS_END */
 
 #define GS_MAX_EVENT_ITERATIONS 100
 #define GS_STATE_MAGIC 0x47535354u   /* "GSST" */
@@ -495,6 +498,7 @@ static int gs_zc_start(gs_model *m)
  * is below GS_ZC_TOL of the substep; the states are left at the right end of the
  * bracket (the first time known to be past the crossing), which is *t1 then. */
 #define GS_ZC_TOL 1e-13
+#define GS_ZC_MAX_EVENTS 10000
 static int gs_zc_changed(gs_model *m)
 {
     int k;
@@ -521,9 +525,17 @@ static int gs_zc_trial(gs_model *m, double t0, double tau)
 
 static int gs_zc_locate(gs_model *m, double t0, double *t1)
 {
-    double lo = 0.0, hi = *t1 - t0, tol = GS_ZC_TOL * hi;
+    double lo = 0.0, hi = *t1 - t0;
+    /* below a few units of the last place of t the bracket means nothing */
+    double tol = fmax(GS_ZC_TOL * hi, 4.0 * DBL_EPSILON * fabs(t0));
     int c = gs_zc_changed(m), iter;
     if (c <= 0) return c;
+    if (++m->zc_events > GS_ZC_MAX_EVENTS) {
+        gs_fail(m, "more than %d state events in the step from t = %.16g: the event instants "
+                   "accumulate (chattering or Zeno behaviour) near t = %.16g", GS_ZC_MAX_EVENTS,
+                m->t_c, t0);
+        return -1;
+    }
     for (iter = 0; iter < 200 && hi - lo > tol; iter++) {
         double mid = 0.5 * (lo + hi);
         c = gs_zc_trial(m, t0, mid);
@@ -1141,6 +1153,9 @@ static fmi2Status gs_do_step(gs_model *m, double currentCommunicationPoint, doub
         return gs_error(m, "fmi2DoStep: communication point %.16g does not match the FMU time %.16g", t,
                         h->time);
     m->t_c = t;
+/* GS_STATE_EVENTS_BEGIN */
+    m->zc_events = 0;
+/* GS_STATE_EVENTS_END */
     m->extrapolating = 0;
     for (j = 0; j < in->n_inputs; j++) {
         if (!m->u_der_set[j]) m->u_der[j] = 0.0;    /* not set at this point: held */

@@ -95,6 +95,7 @@ typedef struct gs_model {
 /* GS_STATE_EVENTS_BEGIN */
     double *zc_x;            /* states at the start of the substep being searched */
     int *zc_rel0, *zc_rel1;  /* zero-crossing relations there and at a trial time */
+    long zc_events;          /* state events located in the running fmi2DoStep */
 /* GS_STATE_EVENTS_END */
     int extrapolating;       /* inside fmi2DoStep with a non-zero input derivative */
     int failed;              /* set by gs_fail() during an evaluation */
