@@ -24,7 +24,7 @@ from harness.export.pipeline import export
 from backend_support import Driver
 
 EVENTS = Path(__file__).parent / "models" / "events" / "Events.mo"
-MODELS = ("Ball", "Square", "SquareNoEvent")
+MODELS = ("Ball", "Square", "SquareAlgorithm", "SquareNoEvent")
 G, E, H0 = 9.81, 0.8, 1.0
 
 
@@ -110,6 +110,11 @@ def test_when_on_continuous_relation_fires_at_the_crossing(fmus):
     res = fmpy.simulate_fmu(str(fmus["Square"]))
     assert res["t_when"][-1] == pytest.approx(math.sqrt(0.5), abs=1e-10)
     assert res["t_edge"][-1] == pytest.approx(math.sqrt(0.5), abs=1e-10)
+
+
+def test_relation_in_an_algorithm_setting_an_integer_is_located(fmus):
+    res = fmpy.simulate_fmu(str(fmus["SquareAlgorithm"]))
+    assert res["t_level"][-1] == pytest.approx(math.sqrt(0.5), abs=1e-10)
 
 
 def test_noevent_keeps_the_step_boundary(fmus):

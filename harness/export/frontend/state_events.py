@@ -3,8 +3,9 @@ continuous variables.
 
 A relation (``<``, ``<=``, ``>``, ``>=``) is a zero crossing when it reads a
 continuous variable (state, algebraic, continuous input) and stands in a
-when-condition or in the equation of a discrete variable (Integer, Boolean,
-``discrete``), i.e. where its change makes an event. Relations written inside
+when-condition, in the equation of a discrete variable (Integer, Boolean,
+``discrete``) or in an algorithm section that assigns one, i.e. where its change
+makes an event. Relations written inside
 ``noEvent(...)``, relations on ``time`` and parameters only, and relations in
 Real-valued continuous equations are not: they are evaluated as before, wherever
 the equations are. The runtime (``GS_STATE_EVENTS`` parts of gridsync_runtime.c)
@@ -37,6 +38,20 @@ def _relations(e, out: list, no_event: dict) -> None:
             _relations(x, out, no_event)
 
 
+def _statement_relations(statements, out: list, no_event: dict) -> None:
+    for st in statements:
+        if isinstance(st, ir.Assign):
+            _relations(st.value, out, no_event)
+        elif isinstance(st, ir.If):
+            for cond, body in st.branches:
+                _relations(cond, out, no_event)
+                _statement_relations(body, out, no_event)
+            _statement_relations(st.else_, out, no_event)
+        elif isinstance(st, ir.While):
+            _relations(st.cond, out, no_event)
+            _statement_relations(st.body, out, no_event)
+
+
 def add_state_events(model: ir.FlatModel, no_event: dict) -> ir.FlatModel:
     """Fill `model.zero_crossings` and `model.pre_continuous` (in place)."""
     continuous = {v.name for v in model.variables
@@ -49,6 +64,8 @@ def add_state_events(model: ir.FlatModel, no_event: dict) -> ir.FlatModel:
     for b in model.equations:
         if isinstance(b, ir.Equation) and b.target in discrete:
             _relations(b.value, candidates, no_event)
+        elif isinstance(b, ir.AlgorithmBlock) and set(b.outputs) & discrete:
+            _statement_relations(b.statements, candidates, no_event)
     found: list[ir.Binary] = []
     for r in candidates:
         if refs(r) & continuous and r not in found:

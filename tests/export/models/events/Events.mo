@@ -38,6 +38,23 @@ package Events "State events and pre() of continuous variables (tests/export/tes
     annotation(experiment(StartTime = 0, StopTime = 1, Interval = 1e-2), __GridSync(maxStep = 1e-3));
   end Square;
 
+  model SquareAlgorithm "x = t^2: an algorithm sets an Integer from x > 0.5; located too"
+    Real x(start = 0);
+    Integer level;
+    output Real t_level(start = -1);
+  equation
+    der(x) = 2*time;
+    when level == 1 then
+      t_level = time;
+    end when;
+  algorithm
+    level := 0;
+    if x > 0.5 then
+      level := 1;
+    end if;
+    annotation(experiment(StartTime = 0, StopTime = 1, Interval = 1e-2), __GridSync(maxStep = 1e-3));
+  end SquareAlgorithm;
+
   model SquareNoEvent "x = t^2: when noEvent(x > 0.5) fires at the next internal step boundary"
     Real x(start = 0);
     output Real t_noevent(start = -1);
