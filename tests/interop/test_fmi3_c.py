@@ -51,7 +51,7 @@ def scenario(folder: Path, fmu: Path, isolation: str) -> Path:
 name = "src"
 fmu = "{fmu.as_posix()}"
 isolation = "{isolation}"
-parameters = {{ k = 3.0, negate = true }}
+parameters = {{ k = 3.0, negate = true, u = 0.0 }}
 
 [[components]]
 name = "int"
