@@ -5,8 +5,9 @@ into `--out` (default `results/<scenario-stem>/`). A `[sweep]` runs one case per
 sub-folders and draws an overlay of all runs; a `[campaign]` runs its cases on Dask
 (`harness.campaign`, `--workers`, `--scheduler`, `--resume`).
 
-Exit status: 0 done; 2 bad input or an FMU error (fmi2Error/fmi2Fatal); 3 the process of an
-isolated FMU crashed (a signal) or exited; 4 a timeout (`step_timeout`, `run_timeout`).
+Exit status: 0 done; 1 a campaign with failed cases or searches; 2 bad input or an FMU error
+(fmi2Error/fmi2Fatal); 3 the process of an isolated FMU crashed (a signal) or exited; 4 a
+timeout (`step_timeout`, `run_timeout`); 130 interrupted.
 A failed run keeps its rows and writes `summary.json` with `"status": "failed"` and the error.
 """
 from __future__ import annotations
