@@ -4,6 +4,8 @@ outputs declared on every input are written with the FMI 2.0 default, long gener
 functions are split into parts; and literal --set lists take a fast path of the parser."""
 from __future__ import annotations
 
+import zipfile
+
 import pytest
 from fmpy import read_model_description
 
@@ -12,6 +14,7 @@ from harness.errors import UserError
 from harness.export import ir
 from harness.export.backend import fmu_files
 from harness.export.backend.codegen import CHUNK_LINES
+from harness.export.backend.compile import compile_shared
 from harness.export.frontend import load_model
 from harness.export.frontend.model import _literal, _parse_override
 from harness.export.pipeline import export
@@ -120,10 +123,11 @@ def test_long_functions_are_split_and_compute_the_same(tree_mo, tmp_path):
     parent = [0] + [(k // 2) for k in range(2, m_buses + 1)]      # a binary tree
     sets = {"M": str(m_buses), "parent": "{" + ", ".join(map(str, parent)) + "}"}
     model_c = fmu_files(load_model(tree_mo, "T.Tree", sets))["sources/model.c"].decode()
-    assert "static void gs_model_equations_part1(gs_model *m)" in model_c
+    assert "GS_NOINLINE void gs_model_equations_part1(gs_model *m)" in model_c
+    assert "#if !defined(GS_PART) || GS_PART == 1" in model_c     # two halves, compiled apart
     lengths, n = [], None
     for line in model_c.split("\n"):
-        if line.startswith(("void gs_model_", "GS_NOINLINE static void")):
+        if line.startswith(("void gs_model_", "GS_NOINLINE void")) and not line.endswith(";"):
             n = 0
         elif line == "}" and n is not None:
             lengths.append(n)
@@ -132,6 +136,11 @@ def test_long_functions_are_split_and_compute_the_same(tree_mo, tmp_path):
             n += 1
     assert len(lengths) > 8 and max(lengths) <= CHUNK_LINES + 2
     fmu = export(tree_mo, "T.Tree", tmp_path / "big.fmu", sets)
+    # the FMU's sources still build as one unit (GS_PART undefined), as a tool would build them
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(tmp_path / "unpacked")
+    assert compile_shared(tmp_path / "unpacked" / "sources", ["model.c", "gridsync_runtime.c"],
+                          "whole.so") == ""
     d = Driver(fmu, tmp_path)
     try:
         values = [((7 * k) % 11 - 5) / 4 for k in range(1, m_buses + 1)]     # exact binaries

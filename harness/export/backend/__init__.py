@@ -80,8 +80,10 @@ def build_fmu(model: FlatModel, out: Path) -> Path:
             if name.startswith("sources/"):
                 (build / name[len("sources/"):]).write_bytes(content)
         so = f"{ident}.so"
+        model_c = files["sources/model.c"].decode()
         warn = compile_shared(build, list(model_description.SOURCE_FILES), so,
-                              codegen.compile_flags(files["sources/model.c"].decode()))
+                              codegen.compile_flags(model_c),
+                              {"model.c": codegen.compile_units(model_c)})
         if warn:
             warnings.warn(f"C compiler warnings for {model.name}:\n{warn}", stacklevel=2)
         files[f"binaries/{folder}/{so}"] = (build / so).read_bytes()

@@ -248,12 +248,44 @@ _NOINLINE = ["#if defined(__GNUC__)", "#define GS_NOINLINE __attribute__((noinli
              "#define GS_NOINLINE", "#endif", ""]
 
 
+HEADER_LINES = 5          # the comment and #include lines every model.c starts with
+UNIT_MACRO = "GS_PART"
+
+
 def compile_flags(model_c: str) -> list[str]:
     """Extra compiler flags for a generated `model.c`: -O1 once it had to be split into parts.
     Such code is long straight-line loads and stores, which -O1 compiles in linear time; -O2's
     extra passes (SLP vectorization, dead-store and alias walks) cost ten times as much there
     and gain little. Smaller models keep the default -O2."""
     return ["-O1"] if "GS_NOINLINE" in model_c else []
+
+
+def compile_units(model_c: str) -> list[list[str]]:
+    """The -D flags of the translation units `model.c` may be compiled as, in parallel: two
+    halves for a split model (`GS_PART=0`, `GS_PART=1`), else the file as one unit. Without
+    the macro the file is one complete unit too, as the FMU's sources are built elsewhere."""
+    if f"defined({UNIT_MACRO})" not in model_c:
+        return [[]]
+    return [[f"-D{UNIT_MACRO}=0"], [f"-D{UNIT_MACRO}=1"]]
+
+
+def _two_units(out: list[str], deferred: list[list[str]], shared: bool) -> list[str]:
+    """`out` with the parts of the long functions appended, in two halves of about equal
+    length that compile separately (selected by GS_PART; both when it is not defined). With
+    user functions (static, in the first half) every part stays in the first half."""
+    first, second = [], []
+    size0 = len(out)
+    size1 = 0
+    for part in deferred:
+        if shared or size0 <= size1:
+            first += part
+            size0 += len(part)
+        else:
+            second += part
+            size1 += len(part)
+    unit = f"#if !defined({UNIT_MACRO}) || {UNIT_MACRO} == "
+    return (out[:HEADER_LINES] + _NOINLINE + [unit + "0"] + out[HEADER_LINES:] + first
+            + ["#endif", unit + "1"] + second + ["#endif", ""])
 
 
 def _chunks(parts: list[list[str]]) -> list[list[str]]:
@@ -271,13 +303,6 @@ def _chunks(parts: list[list[str]]) -> list[list[str]]:
 
 def _n_chunks(parts: list[list[str]]) -> int:
     return len(_chunks(parts))
-
-
-def _chunked(name: str, parts: list[list[str]]) -> list[str]:
-    out = []
-    for k, lines in enumerate(_chunks(parts)):
-        out += [f"GS_NOINLINE static void {name}_part{k}(gs_model *m)", "{", *lines, "}", ""]
-    return out
 
 
 def _table(ctype: str, name: str, values: list[str]) -> list[str]:
@@ -360,16 +385,15 @@ def generate_model_c(model: FlatModel, table: VariableTable, guid: str = GUID_PL
             "};",
             ""]
 
-    chunked = []
+    deferred: list[list[str]] = []          # the parts of long functions, each its own function
 
     def fn(name: str, comment: str, lines: list[str] | list[list[str]]) -> None:
         parts = [p if isinstance(p, list) else [p] for p in lines]
         n_lines = sum(len(p) for p in parts)
         if n_lines > CHUNK_LINES:
-            if not chunked:
-                out.extend(_NOINLINE)
-            chunked.append(name)
-            out.extend(_chunked(name, parts))
+            for k, chunk in enumerate(_chunks(parts)):
+                out.append(f"void {name}_part{k}(gs_model *m);")
+                deferred.append([f"GS_NOINLINE void {name}_part{k}(gs_model *m)", "{", *chunk, "}", ""])
         out.extend([f"/* {comment} */", f"void {name}(gs_model *m)", "{"])
         if n_lines > CHUNK_LINES:
             out.extend(f"    {name}_part{k}(m);" for k in range(_n_chunks(parts)))
@@ -435,4 +459,6 @@ def generate_model_c(model: FlatModel, table: VariableTable, guid: str = GUID_PL
         whens.append("    }")
     fn("gs_model_conditions", "conditions of the when-branches", conds)
     fn("gs_model_when", "when-branches whose condition became true (first one per clause)", whens)
-    return "\n".join(out)
+    if not deferred:
+        return "\n".join(out)
+    return "\n".join(_two_units(out, deferred, shared=bool(model.functions)))
