@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from conftest import I_BASE, V_BASE, vendor_scenario
+from interop_models import I_BASE, V_BASE, vendor_scenario
 
 from harness.cli import main
 from harness.fmu import FmuArchive, FmuCheckError
