@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 import re
-import shutil
 from pathlib import Path
 from dataclasses import dataclass, field
 
@@ -283,13 +282,12 @@ def _check_parameters(report, role, ports, variables) -> None:
 
 
 def _smoke(report, path, md, role, mapped, variables, ports, v_base, i_base) -> None:
-    """10 ms on an ideal source: finite outputs, and the exact values where they are known."""
-    from fmpy import extract
-    from fmpy.fmi2 import FMU2Slave
-    from fmpy.fmi3 import FMU3Slave
+    """10 ms on an ideal source: finite outputs, and the exact values where they are known.
+    Driven through `harness.fmu` in this process, FMI 2.0 and FMI 3.0 alike."""
+    from harness.fmu import FmuArchive, Instance
 
-    def vr(contract_name):
-        return variables[mapped.get(contract_name, ports.get(contract_name, contract_name))].valueReference
+    def name(contract_name):
+        return mapped.get(contract_name, ports.get(contract_name, contract_name))
 
     def scale(contract_name):
         return _scale(variables[mapped.get(contract_name, contract_name)], v_base, i_base)
@@ -298,24 +296,18 @@ def _smoke(report, path, md, role, mapped, variables, ports, v_base, i_base) -> 
            and variables[mapped[c]].causality in ("input", "output")):
         report.warn("smoke run skipped: SI ports need --v-base and --i-base")
         return
-    unzip = extract(str(path))
-    fmu = None
+    archive = inst = None
     try:
-        if md.fmiVersion == "3.0":
-            fmu = _Fmi3AsFmi2(FMU3Slave(guid=md.guid, unzipDirectory=unzip,
-                                        modelIdentifier=md.coSimulation.modelIdentifier,
-                                        instanceName="check"))
-        else:
-            fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
-                            modelIdentifier=md.coSimulation.modelIdentifier, instanceName="check")
-        fmu.instantiate()
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
+        archive = FmuArchive(path)
+        var = archive.variables
+        inst = Instance(archive, "check")
+        inst.setup_experiment(0.0)
+        inst.enter_initialization_mode()
         inputs: dict[str, float] = {}
         if role == "converter":
             inputs = {"u_re": 1.0, "u_im": 0.0}
-            if ports.get("delta0", "delta0") in variables:
-                fmu.setReal([variables[ports.get("delta0", "delta0")].valueReference], [0.0])
+            if ports.get("delta0", "delta0") in var:
+                inst.set(var[ports.get("delta0", "delta0")], 0.0)
         elif role == "grid":
             inputs = {"i_re": 0.0, "i_im": 0.0}
         else:
@@ -323,26 +315,21 @@ def _smoke(report, path, md, role, mapped, variables, ports, v_base, i_base) -> 
                       if c.startswith(("u0", "i_"))}
             inputs["i_re[1]"] = 0.5
         for c, v in inputs.items():
-            fmu.setReal([vr(c)], [v / scale(c)])
-        fmu.exitInitializationMode()
-        t, steps = 0.0, int(round(SMOKE_TIME / SMOKE_STEP))
-        for k in range(steps):
-            fmu.doStep(currentCommunicationPoint=t, communicationStepSize=SMOKE_STEP)
-            t = (k + 1) * SMOKE_STEP
+            inst.set(var[name(c)], v / scale(c))
+        inst.exit_initialization_mode()
+        for k in range(int(round(SMOKE_TIME / SMOKE_STEP))):
+            inst.do_step(k * SMOKE_STEP, SMOKE_STEP)
         outs = [c for c in mapped if mapped[c] in variables
                 and variables[mapped[c]].causality == "output"]
-        values = {c: fmu.getReal([vr(c)])[0] * scale(c) for c in outs}
-    except Exception as exc:     # fmpy raises its own exception types on fmi2Error/fmi2Fatal
+        values = {c: inst.get([var[name(c)]])[0] * scale(c) for c in outs}
+    except UserError as exc:     # fmi2Error/fmi2Fatal with the FMU's text, a binary that fails
         report.fail(f"smoke run failed: {exc}")
         return
     finally:
-        if fmu is not None:
-            try:
-                fmu.terminate()
-                fmu.freeInstance()
-            except Exception:    # already failed: keep the first error
-                pass
-        shutil.rmtree(unzip, ignore_errors=True)
+        if inst is not None:
+            inst.close()
+        if archive is not None:
+            archive.close()
     bad = [c for c, v in values.items() if not math.isfinite(v)]
     if bad:
         report.fail(f"smoke run: non-finite outputs {', '.join(bad)}")
@@ -368,37 +355,3 @@ def _as_fmi2(var):
     shown = copy.copy(var)
     shown.type = variable_type(var.type)
     return shown
-
-
-class _Fmi3AsFmi2:
-    """fmpy's FMI 3.0 slave with the calls the smoke run makes of an FMI 2.0 one."""
-
-    def __init__(self, slave):
-        self.slave, self.start = slave, 0.0
-
-    def instantiate(self):
-        self.slave.instantiate()
-
-    def setupExperiment(self, startTime=0.0):
-        self.start = startTime
-
-    def enterInitializationMode(self):
-        self.slave.enterInitializationMode(startTime=self.start)
-
-    def exitInitializationMode(self):
-        self.slave.exitInitializationMode()
-
-    def setReal(self, vrs, values):
-        self.slave.setFloat64(vrs, values)
-
-    def getReal(self, vrs):
-        return self.slave.getFloat64(vrs)
-
-    def doStep(self, currentCommunicationPoint, communicationStepSize):
-        self.slave.doStep(currentCommunicationPoint, communicationStepSize)
-
-    def terminate(self):
-        self.slave.terminate()
-
-    def freeInstance(self):
-        self.slave.freeInstance()
