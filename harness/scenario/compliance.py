@@ -2,12 +2,12 @@
 `compliance = "FILE.toml"` (relative to the scenario), validated before anything runs."""
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 
 from pydantic import ValidationError
 
-from harness.scenario.load import LoadedScenario, ScenarioError, _find_line, _key_lines, where
+from harness.scenario.load import (LoadedScenario, ScenarioError, _find_line, _key_lines,
+                                   read_toml, where)
 from harness.scenario.schema import ComplianceCheck, ComplianceProfile
 
 
@@ -22,16 +22,8 @@ def profile_path(loaded: LoadedScenario) -> Path | None:
 def load_profile(path: Path, referenced_at: str = "") -> tuple[ComplianceProfile, str]:
     """The validated profile and its text; errors name the file and line."""
     via = f" (compliance = {str(path)!r} at {referenced_at})" if referenced_at else ""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ScenarioError(f"{path}: no such compliance profile{via}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{path}: cannot read the compliance profile: {exc}{via}") from None
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    text, raw = read_toml(path, "no such compliance profile", "cannot read the compliance profile",
+                          via)
     try:
         return ComplianceProfile.model_validate(raw), text
     except ValidationError as exc:

@@ -34,18 +34,24 @@ class LoadedScenario:
         return self.path.parent
 
 
-def load(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> LoadedScenario:
-    path = Path(path)
+def read_toml(path: Path, missing: str, unreadable: str, via: str = "") -> tuple[str, dict]:
+    """(text, table) of a TOML file; a `ScenarioError` naming the file otherwise: "PATH:
+    {missing}{via}", "PATH: {unreadable}: why{via}" or "PATH: not valid TOML: why"."""
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ScenarioError(f"{path}: no such scenario file") from None
+        raise ScenarioError(f"{path}: {missing}{via}") from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{path}: cannot read: {exc}") from None
+        raise ScenarioError(f"{path}: {unreadable}: {exc}{via}") from None
     try:
-        raw = tomllib.loads(text)
+        return text, tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+
+
+def load(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> LoadedScenario:
+    path = Path(path)
+    text, raw = read_toml(path, "no such scenario file", "cannot read")
     raw = apply_overrides(raw, overrides)
     return LoadedScenario(path, text, raw, validate(raw, path, text))
 
