@@ -15,7 +15,7 @@ COMMANDS = {
     "run": ("harness.app.run", "Run a scenario TOML file"),
     "check": ("harness.app.check", "Check whether an FMU fits a GridSync role"),
     "ssp": ("harness.app.ssp", "Export a scenario as an SSP 1.0 archive (cosim run takes .ssp too)"),
-    "report": ("harness.analysis.report", "Write a Markdown report from result folders"),
+    "report": ("harness.app.report", "Write a Markdown report from result folders"),
     "baseline": ("harness.baseline", "Update or compare the golden baselines of the scenarios"),
 }
 
