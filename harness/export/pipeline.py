@@ -14,8 +14,9 @@ def default_output(model: str) -> Path:
 
 
 def export(source: str | Path, model: str, out: str | Path | None = None,
-           overrides: dict[str, str] | None = None) -> Path:
-    """Export class `model` of `source` (a .mo file or package folder) to the FMU `out`.
+           overrides: dict[str, str] | None = None, extra_flags: tuple[str, ...] = ()) -> Path:
+    """Export class `model` of `source` (a .mo file or package folder) to the FMU `out`
+    (`extra_flags`: more C compiler flags for its binary, see `build_fmu`).
 
     The FMU is written under a temporary name in the target folder and renamed at
     the end, so a failure never leaves a (partial or stale-looking) output file.
@@ -32,7 +33,7 @@ def export(source: str | Path, model: str, out: str | Path | None = None,
     if out.is_dir():
         raise UserError(f"{out}: is a folder; give the FMU's file name")
     flat = load_model(source, model, dict(overrides or {}))
-    return build_fmu(portable_locations(flat, source), out)
+    return build_fmu(portable_locations(flat, source), out, extra_flags)
 
 
 def portable_locations(obj, source: Path):

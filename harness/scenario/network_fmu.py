@@ -4,11 +4,13 @@ The topology is structural (`M`, `N`, `bus_parent`, `conv_bus` are fixed at expo
 exported C is O(M + N)): one FMU per topology. `fmus/manifest.toml` says which topologies are
 committed (Case A: one bus, one converter; Case B: two buses in a chain, one converter each).
 Any other topology is exported from the Modelica sources into `$GRIDSYNC_CACHE` (default
-`~/.cache/gridsync`), in a file keyed by the sha256 of the sources and of the topology, so a
-changed model is re-exported and an unchanged one is reused.
+`~/.cache/gridsync`), in a file keyed by the sha256 of the sources, of the exporter (its
+Python, C runtime and compiler flags) and of the topology, so a changed model or a new exporter
+is re-exported and an unchanged one is reused.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import shutil
@@ -20,6 +22,8 @@ from harness.errors import UserError
 from harness.scenario import reference as ref
 
 MODEL = "GridSync.CollectorNetwork"
+#: the exporter's package: what it generates and how it compiles is in these files
+EXPORTER = Path(__file__).resolve().parents[1] / "export"
 
 Topology = tuple[tuple[int, ...], tuple[int, ...]]
 
@@ -64,6 +68,16 @@ def overrides(topo: Topology) -> dict[str, str]:
             "conv_bus": "{" + ", ".join(map(str, buses)) + "}"}
 
 
+@functools.lru_cache(maxsize=1)
+def exporter_hash() -> str:
+    """sha256 over the exporter's source files (a new runtime or code generator: a new export)."""
+    digest = hashlib.sha256()
+    for p in sorted(q for q in EXPORTER.rglob("*") if q.suffix in (".py", ".c", ".h")):
+        digest.update(p.relative_to(EXPORTER).as_posix().encode() + b"\0")
+        digest.update(p.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
 def topology_key(topo: Topology) -> str:
     return hashlib.sha256(repr(topo).encode()).hexdigest()[:12]
 
@@ -71,7 +85,7 @@ def topology_key(topo: Topology) -> str:
 def cached_path(topo: Topology, source: Path) -> Path:
     parents, buses = topo
     return cache_folder() / (f"CollectorNetwork_M{len(parents)}_N{len(buses)}-{topology_key(topo)}-"
-                             f"{sources_hash(source)[:16]}.fmu")
+                             f"{sources_hash(source)[:16]}-{exporter_hash()[:8]}.fmu")
 
 
 def committed_fmu(topo: Topology, folder: Path | None = None) -> Path | None:

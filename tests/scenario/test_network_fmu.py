@@ -1,5 +1,6 @@
 """The CollectorNetwork FMU of a topology: the committed one (from fmus/manifest.toml), else an
-on-demand export cached under a name keyed by the sources' hash and the topology."""
+on-demand export cached under a name keyed by the sources' and the exporter's hashes and the
+topology."""
 import sys
 import types
 from pathlib import Path
@@ -7,7 +8,8 @@ from pathlib import Path
 import pytest
 
 from harness.errors import UserError
-from harness.scenario.network_fmu import network_fmu_for, sources_hash, topology
+from harness.scenario import network_fmu
+from harness.scenario.network_fmu import exporter_hash, network_fmu_for, sources_hash, topology
 
 MANIFEST = """
 [[fmu]]
@@ -57,13 +59,13 @@ def test_committed_fmu_of_exactly_that_topology_is_used(env):
     assert path.parent.name == "cache" and "exported M = 2, N = 2" in note and len(calls) == 1
 
 
-def test_missing_topology_is_exported_once_and_cached(env, tmp_path):
+def test_missing_topology_is_exported_once_and_cached(env, tmp_path, monkeypatch):
     _, source, calls = env
     parent, conv = [0, 1, 1], [2, 2, 3, 3]           # a junction bus 1, two converters per bus
     path, note = network_fmu_for(parent, conv)
     assert path.parent == tmp_path / "cache"
     assert path.name.startswith("CollectorNetwork_M3_N4-")
-    assert path.name.endswith(f"-{sources_hash(source)[:16]}.fmu")
+    assert path.name.endswith(f"-{sources_hash(source)[:16]}-{exporter_hash()[:8]}.fmu")
     assert path.read_bytes() == b"fmu for {2, 2, 3, 3}" and "exported M = 3, N = 4" in note
     assert calls == [(source, "GridSync.CollectorNetwork",
                       {"M": "3", "N": "4", "bus_parent": "{0, 1, 1}", "conv_bus": "{2, 2, 3, 3}"})]
@@ -74,6 +76,15 @@ def test_missing_topology_is_exported_once_and_cached(env, tmp_path):
     (source / "CollectorNetwork.mo").write_text("model CollectorNetwork Real x; end CollectorNetwork;\n")
     changed, _ = network_fmu_for(parent, conv)
     assert changed != path and len(calls) == 3          # a changed model is exported anew
+    exporter = tmp_path / "export"                          # so is one by a new exporter
+    exporter.mkdir()
+    (exporter / "runtime.c").write_text("/* another runtime */\n")
+    monkeypatch.setattr(network_fmu, "EXPORTER", exporter)
+    network_fmu.exporter_hash.cache_clear()
+    newer, _ = network_fmu_for(parent, conv)
+    assert newer != changed and len(calls) == 4
+    monkeypatch.undo()
+    network_fmu.exporter_hash.cache_clear()              # the real exporter's hash for what follows
     assert not list((tmp_path / "cache").glob("*.part.fmu"))
 
 

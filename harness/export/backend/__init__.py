@@ -84,8 +84,11 @@ def fmu_files(model: FlatModel) -> dict[str, bytes]:
     return files
 
 
-def build_fmu(model: FlatModel, out: Path) -> Path:
-    """Build the FMU of `model` at `out`; on failure no file is left at `out`."""
+def build_fmu(model: FlatModel, out: Path, extra_flags: tuple[str, ...] = ()) -> Path:
+    """Build the FMU of `model` at `out`; on failure no file is left at `out`.
+
+    `extra_flags`: more C compiler flags for the binary (e.g. ``-DGS_EVAL_MEMO=0``, the
+    runtime without its remembered evaluations, which the tests compare against)."""
     out = Path(out)
     if out.is_dir():
         raise UserError(f"{out}: is a folder; give the FMU's file name")
@@ -101,7 +104,7 @@ def build_fmu(model: FlatModel, out: Path) -> Path:
         so = f"{ident}.so"
         model_c = files["sources/model.c"].decode()
         warn = compile_shared(build, list(model_description.SOURCE_FILES), so,
-                              codegen.compile_flags(model_c),
+                              [*codegen.compile_flags(model_c), *extra_flags],
                               {"model.c": codegen.compile_units(model_c)})
         if warn:
             warnings.warn(f"C compiler warnings for {model.name}:\n{warn}", stacklevel=2)

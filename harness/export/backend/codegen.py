@@ -315,6 +315,11 @@ def _table(ctype: str, name: str, values: list[str]) -> list[str]:
     return lines
 
 
+#: what the generated code reads of the runtime's event state (pre() values, sample() flags and
+#: instants, initial())
+EVENT_STATE = ("m->pre_", "m->sample_", "m->h->initial")
+
+
 def generate_model_c(model: FlatModel, table: VariableTable, guid: str = GUID_PLACEHOLDER) -> str:
     g = _Gen(model, table)
     scope = _Scope(table, model)
@@ -427,6 +432,11 @@ def generate_model_c(model: FlatModel, table: VariableTable, guid: str = GUID_PL
     for b in model.equations:
         eqs += g.block_parts(b, scope, "    ")
     fn("gs_model_equations", "the sorted continuous-time equations", eqs)
+    eq_lines = [line for part in eqs for line in (part if isinstance(part, list) else [part])]
+    reads_events = any(token in line for line in eq_lines for token in EVENT_STATE)
+    out += ["/* 1 if the equations read pre(), sample() or initial(): the runtime then evaluates",
+            " * them again after every event, else only when an input of theirs changed */",
+            f"const int gs_equations_read_events = {int(reads_events)};", ""]
 
     deqs = []
     for b in model.equations:

@@ -9,7 +9,10 @@ from harness.cbuild import (INSTALL_HINT, SHARED_FLAGS, CompileError, CompilerNo
 __all__ = ["CFLAGS", "CompileError", "CompilerNotFound", "INSTALL_HINT", "compile_shared",
            "find_compiler"]
 
-CFLAGS = SHARED_FLAGS
+#: -fno-math-errno: the math functions need not set errno (nothing reads it), so the compiler
+#: may treat sin(x), cos(x), exp(x) as the pure functions they are and compute each once per
+#: evaluation (and sqrt as one instruction). Their values are the same bits either way.
+CFLAGS = (*SHARED_FLAGS, "-fno-math-errno")
 
 
 def compile_shared(build_dir: Path, sources: list[str], output: str,

@@ -145,7 +145,64 @@ void gs_fail(gs_model *m, const char *fmt, ...)
 void gs_reinit(gs_model *m, int vr, double value)
 {
     m->reinit_value[vr] = value;
-    m->reinit_set[vr] = 1;
+    if (!m->reinit_set[vr]) {
+        m->reinit_set[vr] = 1;
+        m->reinits++;
+    }
+}
+
+/* ------------------------------------------------------------------------ */
+/* remembered evaluation                                                    */
+/* ------------------------------------------------------------------------ */
+
+/* Evaluations in step mode are remembered: one at exactly (bit for bit) the time, states and
+ * inputs of the last one is skipped, unless something else the equations read changed in
+ * between, which calls gs_forget (parameters, discrete values, reinit, a set, an FMU state,
+ * pre() and sample() when the equations read them). RK4's first stage, the event iteration's
+ * first pass and the pass after an event repeat the evaluation just made: the results are the
+ * same bits, at about half the evaluations of a step. */
+#ifndef GS_EVAL_MEMO
+#define GS_EVAL_MEMO 1    /* -DGS_EVAL_MEMO=0: evaluate at every request (tests compare both) */
+#endif
+
+static void gs_forget(gs_model *m) { m->memo_valid = 0; }
+
+static int gs_same_bits(const double *a, const double *b)
+{
+    return memcmp(a, b, sizeof(double)) == 0;
+}
+
+static int gs_at_memo(gs_model *m)
+{
+    const gs_model_info *in = m->info;
+    int k;
+    if (!GS_EVAL_MEMO || !m->memo_valid || m->h->phase != GS_STEP_COMPLETE ||
+        !gs_same_bits(&m->memo_time, &m->h->time)) return 0;
+    for (k = 0; k < in->n_states; k++)
+        if (!gs_same_bits(&m->memo_x[k], &m->r[in->state_vr[k]])) return 0;
+    for (k = 0; k < in->n_inputs; k++)
+        if (!gs_same_bits(&m->memo_u[k], &m->r[in->input_vr[k]])) return 0;
+    return 1;
+}
+
+static void gs_equations(gs_model *m)
+{
+    const gs_model_info *in = m->info;
+    int k;
+    if (gs_at_memo(m)) return;
+    m->memo_valid = 0;
+    gs_model_equations(m);
+    if (m->failed || m->h->phase != GS_STEP_COMPLETE) return;
+    m->memo_time = m->h->time;
+    for (k = 0; k < in->n_states; k++) m->memo_x[k] = m->r[in->state_vr[k]];
+    for (k = 0; k < in->n_inputs; k++) m->memo_u[k] = m->r[in->input_vr[k]];
+    m->memo_valid = 1;
+}
+
+/* pre() or sample() values changed: the equations see that only if they read them */
+static void gs_events_changed(gs_model *m)
+{
+    if (gs_equations_read_events) gs_forget(m);
 }
 
 /* ------------------------------------------------------------------------ */
@@ -192,6 +249,7 @@ static void gs_reset_values(gs_model *m)
     m->h->params_dirty = 1;
     m->h->eqs_dirty = 1;
     m->extrapolating = 0;
+    gs_forget(m);
 }
 
 /* Inside fmi2DoStep: the inputs at the current time, extrapolated from the communication
@@ -253,6 +311,7 @@ static void gs_save_pre(gs_model *m)
     memcpy(m->pre_r, m->r, sizeof(double) * (size_t)in->n_real);
     memcpy(m->pre_i, m->i, sizeof(int) * (size_t)in->n_int);
     memcpy(m->pre_b, m->b, sizeof(int) * (size_t)in->n_bool);
+    gs_events_changed(m);
 }
 
 static void gs_schedule_samples(gs_model *m, double t, double eps);
@@ -265,6 +324,7 @@ static int gs_update(gs_model *m)
     m->failed = 0;
     if (h->params_dirty) {
         gs_model_parameters(m);
+        gs_forget(m);
         if (m->failed || !gs_check_ranges(m)) return 0;
         h->params_dirty = 0;
         h->eqs_dirty = 1;
@@ -275,13 +335,14 @@ static int gs_update(gs_model *m)
         /* before the first event pre(v) is v itself, including values set by the master */
         gs_save_pre(m);
         /* algebraics from the start values, initial equations, then again */
-        gs_model_equations(m);
+        gs_equations(m);
         if (m->failed) return 0;
         gs_model_initial(m);
+        gs_forget(m);
         if (m->failed) return 0;
     }
     if (h->eqs_dirty) {
-        gs_model_equations(m);
+        gs_equations(m);
         if (m->failed) return 0;
         gs_model_asserts(m);
         if (m->failed) return 0;
@@ -313,10 +374,10 @@ static int gs_discrete_changed(gs_model *m)
 {
     const gs_model_info *in = m->info;
     int k;
-    for (k = 0; k < in->n_int; k++) if (m->i[k] != m->pre_i[k]) return 1;
-    for (k = 0; k < in->n_bool; k++) if (m->b[k] != m->pre_b[k]) return 1;
-    for (k = 0; k < in->n_real; k++)
-        if (in->real_discrete[k] && m->r[k] != m->pre_r[k]) return 1;
+    if (memcmp(m->i, m->pre_i, sizeof(int) * (size_t)in->n_int) != 0) return 1;
+    if (memcmp(m->b, m->pre_b, sizeof(int) * (size_t)in->n_bool) != 0) return 1;
+    for (k = 0; k < m->n_discrete; k++)
+        if (m->r[m->discrete_vr[k]] != m->pre_r[m->discrete_vr[k]]) return 1;
     return 0;
 }
 
@@ -329,23 +390,30 @@ static int gs_event_iteration(gs_model *m)
     for (iter = 0; iter < GS_MAX_EVENT_ITERATIONS; iter++) {
         int changed;
         m->failed = 0;
-        gs_model_equations(m);
+        gs_equations(m);
         if (m->failed) return 0;
         gs_model_conditions(m);
         if (m->failed) return 0;
-        memset(m->reinit_set, 0, (size_t)in->n_real);
+        if (m->reinits) {           /* left over from a failed pass */
+            memset(m->reinit_set, 0, (size_t)in->n_real);
+            m->reinits = 0;
+        }
         gs_model_when(m);
         if (m->failed) return 0;
         changed = 0;
-        for (k = 0; k < in->n_real; k++) {
+        for (k = 0; m->reinits && k < in->n_real; k++) {
             if (m->reinit_set[k]) {
                 gs_log_event(m, "t = %.16g: reinit(%s, %.16g)", m->h->time, in->real_names[k],
                              m->reinit_value[k]);
                 m->r[k] = m->reinit_value[k];
+                m->reinit_set[k] = 0;
+                m->reinits--;
                 changed = 1;
             }
         }
-        gs_model_equations(m);
+        /* a when-branch fired if it changed a discrete value (before it they equal pre()) */
+        if (changed || gs_discrete_changed(m)) gs_forget(m);
+        gs_equations(m);
         if (m->failed) return 0;
         for (k = 0; k < in->n_conds; k++) if (m->cond[k] != m->pre_cond[k]) changed = 1;
         if (gs_discrete_changed(m)) changed = 1;
@@ -364,8 +432,9 @@ static int gs_leave_event(gs_model *m)
 {
     const gs_model_info *in = m->info;
     memset(m->sample_active, 0, sizeof(int) * (size_t)in->n_samples);
+    gs_events_changed(m);
     m->failed = 0;
-    gs_model_equations(m);
+    gs_equations(m);
     if (m->failed) return 0;
     gs_model_conditions(m);
     if (m->failed) return 0;
@@ -381,7 +450,7 @@ static int gs_boundary(gs_model *m, int any_sample)
     int k, event = any_sample;
     m->failed = 0;
     gs_inputs_now(m);
-    gs_model_equations(m);
+    gs_equations(m);
     if (m->failed) return 0;
     if (!event) {
         gs_model_conditions(m);
@@ -394,6 +463,7 @@ static int gs_boundary(gs_model *m, int any_sample)
 /* GS_STATE_EVENTS_BEGIN */
         /* pre() of a continuous variable is its left limit: its value now */
         for (k = 0; k < in->n_real; k++) if (!in->real_discrete[k]) m->pre_r[k] = m->r[k];
+        gs_events_changed(m);
 /* GS_STATE_EVENTS_END */
         if (!gs_event_iteration(m)) return 0;
         if (!gs_leave_event(m)) return 0;
@@ -445,20 +515,20 @@ static int gs_rk4(gs_model *m, double dt)
     m->failed = 0;
     for (k = 0; k < n; k++) m->x0[k] = m->r[in->state_vr[k]];
     gs_inputs_now(m);
-    gs_model_equations(m);
+    gs_equations(m);
     for (k = 0; k < n; k++) m->k1[k] = m->r[in->der_vr[k]];
     m->h->time = t + 0.5 * dt;
     for (k = 0; k < n; k++) m->r[in->state_vr[k]] = m->x0[k] + 0.5 * dt * m->k1[k];
     gs_inputs_now(m);
-    gs_model_equations(m);
+    gs_equations(m);
     for (k = 0; k < n; k++) m->k2[k] = m->r[in->der_vr[k]];
     for (k = 0; k < n; k++) m->r[in->state_vr[k]] = m->x0[k] + 0.5 * dt * m->k2[k];
-    gs_model_equations(m);
+    gs_equations(m);
     for (k = 0; k < n; k++) m->k3[k] = m->r[in->der_vr[k]];
     m->h->time = t + dt;
     for (k = 0; k < n; k++) m->r[in->state_vr[k]] = m->x0[k] + dt * m->k3[k];
     gs_inputs_now(m);
-    gs_model_equations(m);
+    gs_equations(m);
     for (k = 0; k < n; k++) m->k4[k] = m->r[in->der_vr[k]];
     for (k = 0; k < n; k++)
         m->r[in->state_vr[k]] = m->x0[k] + dt / 6.0 * (m->k1[k] + 2.0 * m->k2[k] + 2.0 * m->k3[k] + m->k4[k]);
@@ -484,7 +554,7 @@ static int gs_zc_start(gs_model *m)
     m->failed = 0;
     for (k = 0; k < in->n_states; k++) m->zc_x[k] = m->r[in->state_vr[k]];
     gs_inputs_now(m);
-    gs_model_equations(m);
+    gs_equations(m);
     if (m->failed) return 0;
     gs_model_relations(m, m->zc_rel0);
     return !m->failed;
@@ -504,7 +574,7 @@ static int gs_zc_changed(gs_model *m)
     int k;
     m->failed = 0;
     gs_inputs_now(m);
-    gs_model_equations(m);
+    gs_equations(m);
     if (m->failed) return -1;
     gs_model_relations(m, m->zc_rel1);
     if (m->failed) return -1;
@@ -651,6 +721,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     m->dr = (double *)calloc((size_t)(in->n_real > 0 ? in->n_real : 1), sizeof(double));
     m->u_base = (double *)calloc((size_t)(in->n_inputs > 0 ? in->n_inputs : 1), sizeof(double));
     m->input_index = (int *)calloc((size_t)(in->n_real > 0 ? in->n_real : 1), sizeof(int));
+    m->memo_x = (double *)calloc(ns, sizeof(double));
+    m->discrete_vr = (int *)calloc((size_t)(in->n_real > 0 ? in->n_real : 1), sizeof(int));
+    m->memo_u = (double *)calloc((size_t)(in->n_inputs > 0 ? in->n_inputs : 1), sizeof(double));
 /* GS_STATE_EVENTS_BEGIN */
     m->zc_x = (double *)calloc(ns, sizeof(double));
     m->zc_rel0 = (int *)calloc((size_t)(gs_n_relations > 0 ? gs_n_relations : 1), sizeof(int));
@@ -662,7 +735,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
 /* GS_STATE_EVENTS_END */
     if (!m->block || !m->x0 || !m->k1 || !m->k2 || !m->k3 || !m->k4 || !m->reinit_value ||
-        !m->reinit_set || !m->dr || !m->u_base || !m->input_index || !m->instance_name) {
+        !m->reinit_set || !m->dr || !m->u_base || !m->input_index || !m->memo_x || !m->memo_u ||
+        !m->discrete_vr ||
+        !m->instance_name) {
         gs_error(m, "fmi2Instantiate: out of memory");
         fmi2FreeInstance(m);
         return NULL;
@@ -671,6 +746,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         int k;
         for (k = 0; k < in->n_real; k++) m->input_index[k] = -1;
         for (k = 0; k < in->n_inputs; k++) m->input_index[in->input_vr[k]] = k;
+        for (k = 0; k < in->n_real; k++) if (in->real_discrete[k]) m->discrete_vr[m->n_discrete++] = k;
     }
     gs_layout(m, (char *)m->block);
     gs_reset_values(m);
@@ -693,6 +769,9 @@ void fmi2FreeInstance(fmi2Component c)
     free(m->dr);
     free(m->u_base);
     free(m->input_index);
+    free(m->memo_x);
+    free(m->discrete_vr);
+    free(m->memo_u);
 /* GS_STATE_EVENTS_BEGIN */
     free(m->zc_x);
     free(m->zc_rel0);
@@ -722,6 +801,7 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c)
     if (!gs_allowed(m, "fmi2EnterInitializationMode", GS_IN(GS_INSTANTIATED))) return fmi2Error;
     m->h->phase = GS_INITIALIZATION;
     m->h->initial = 1;
+    gs_forget(m);
     m->h->params_dirty = 1;
     m->h->eqs_dirty = 1;
     return fmi2OK;
@@ -756,6 +836,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     h->eqs_dirty = 0;
     h->pending_event = 0;
     h->phase = GS_STEP_COMPLETE;
+    gs_forget(m);
     gs_log_all(m, "fmi2ExitInitializationMode at t = %.16g", h->time);
     return fmi2OK;
 }
@@ -871,6 +952,7 @@ static void gs_mark_set(gs_model *m, int kind)
     if (kind == GS_KIND_PARAM_FIXED || kind == GS_KIND_PARAM_TUNABLE) m->h->params_dirty = 1;
     m->h->eqs_dirty = 1;
     m->h->pending_event = 1;
+    gs_forget(m);
 }
 
 static int gs_in_range(gs_model *m, const char *function, const char *name, double v, int has_min,
@@ -978,6 +1060,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
     gs_model *m = GS_M;
     if (!FMUstate) return gs_error(m, "fmi2SetFMUstate: FMUstate is NULL");
     memcpy(m->block, FMUstate, m->block_size);
+    gs_forget(m);
     return fmi2OK;
 }
 
@@ -1212,6 +1295,7 @@ static fmi2Status gs_do_step(gs_model *m, double currentCommunicationPoint, doub
                     any = 1;
                 }
             }
+            if (any) gs_events_changed(m);
             if (!gs_boundary(m, any)) return gs_enter_error(m);
             if (at_grid) break;
         }

@@ -88,9 +88,12 @@ typedef struct gs_model {
     double *x0, *k1, *k2, *k3, *k4;
     double *reinit_value;
     unsigned char *reinit_set;
+    int reinits;             /* how many of reinit_set are 1 */
     double *dr;              /* d/dt of every Real, filled by gs_model_output_derivatives */
     double *u_base;          /* inputs at the communication point of the running fmi2DoStep */
     int *input_index;        /* Real value reference -> position in info->input_vr, or -1 */
+    int *discrete_vr;        /* value references of the discrete Reals (info->real_discrete) */
+    int n_discrete;
     double t_c;              /* that communication point */
 /* GS_STATE_EVENTS_BEGIN */
     double *zc_x;            /* states at the start of the substep being searched */
@@ -99,6 +102,11 @@ typedef struct gs_model {
 /* GS_STATE_EVENTS_END */
     int extrapolating;       /* inside fmi2DoStep with a non-zero input derivative */
     int failed;              /* set by gs_fail() during an evaluation */
+    /* the last evaluation of the equations in step mode was at this time, these states and
+     * these inputs (bit for bit); memo_valid = 0 once anything else they read may differ */
+    int memo_valid;
+    double memo_time;
+    double *memo_x, *memo_u;
     /* FMI environment */
     char *instance_name;
     fmi2CallbackLogger logger;
@@ -115,6 +123,9 @@ void gs_model_start_values(gs_model *m);
 void gs_model_parameters(gs_model *m);
 /* the sorted continuous-time equations */
 void gs_model_equations(gs_model *m);
+/* 1 if those read pre(), sample() or initial() (else only time, states, inputs, parameters and
+ * discrete values assigned by when-branches) */
+extern const int gs_equations_read_events;
 /* initial equations (states / discrete variables) */
 void gs_model_initial(gs_model *m);
 /* asserts of the model */
