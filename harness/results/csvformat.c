@@ -1,9 +1,12 @@
 /* CSV rows of doubles, each number exactly as C's and Python's "%.17g" writes it (17
- * significant digits, correctly rounded: every double round-trips), but without printf's
- * multi-precision path for the common magnitudes 1e-11 <= |x| < 1e17: there the 17 digits are
- * the exact product m * 5^q * 2^(q+e) of the double m * 2^e, in 128-bit integers, rounded
- * half to even. Everything else (0, tiny, huge, inf, nan) goes through snprintf.
+ * significant digits, correctly rounded: every double round-trips), without printf's
+ * multi-precision path for every normal double below 1e17 and for zeros. The 17 digits are the
+ * exact product m * 5^q * 2^(q+e) of the double m * 2^e, q = 16 - floor(log10|x|), rounded half
+ * to even: in 128-bit integers for 1e-11 <= |x| < 1e17 (q <= 27), in a few 64-bit limbs for the
+ * tiny normal numbers DBL_MIN <= |x| < 1e-11 (q up to 325). +0 and -0 are written directly
+ * ("0", "-0"). Subnormals, |x| >= 1e17, inf and nan go through snprintf.
  */
+#include <float.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -16,17 +19,19 @@ typedef unsigned __int128 u128;
 static const uint64_t P10_16 = 10000000000000000ULL;      /* 10^16 */
 static const uint64_t P10_17 = 100000000000000000ULL;     /* 10^17 */
 
+/* 5^0 .. 5^27: the largest powers of 5 below 2^64 */
+static const uint64_t P5[28] = {
+    1ULL, 5ULL, 25ULL, 125ULL, 625ULL, 3125ULL, 15625ULL, 78125ULL, 390625ULL, 1953125ULL,
+    9765625ULL, 48828125ULL, 244140625ULL, 1220703125ULL, 6103515625ULL, 30517578125ULL,
+    152587890625ULL, 762939453125ULL, 3814697265625ULL, 19073486328125ULL,
+    95367431640625ULL, 476837158203125ULL, 2384185791015625ULL, 11920928955078125ULL,
+    59604644775390625ULL, 298023223876953125ULL, 1490116119384765625ULL,
+    7450580596923828125ULL};
+
 /* |x| * 10^q for |x| = m * 2^e, 0 <= q <= 27, exactly: its floor, and rounded half to even */
 static void scaled(uint64_t m, int e, int q, uint64_t *floor_out, uint64_t *round_out)
 {
-    static const uint64_t p5[28] = {
-        1ULL, 5ULL, 25ULL, 125ULL, 625ULL, 3125ULL, 15625ULL, 78125ULL, 390625ULL, 1953125ULL,
-        9765625ULL, 48828125ULL, 244140625ULL, 1220703125ULL, 6103515625ULL, 30517578125ULL,
-        152587890625ULL, 762939453125ULL, 3814697265625ULL, 19073486328125ULL,
-        95367431640625ULL, 476837158203125ULL, 2384185791015625ULL, 11920928955078125ULL,
-        59604644775390625ULL, 298023223876953125ULL, 1490116119384765625ULL,
-        7450580596923828125ULL};
-    u128 p = (u128)m * p5[q];               /* < 2^53 * 5^27 < 2^116 */
+    u128 p = (u128)m * P5[q];               /* < 2^53 * 5^27 < 2^116 */
     int shift = q + e;
     if (shift >= 0) {                       /* an integer: callers keep it below 10^17 */
         u128 v = shift < 64 ? p << shift : (u128)P10_17 << 1;
@@ -44,6 +49,44 @@ static void scaled(uint64_t m, int e, int q, uint64_t *floor_out, uint64_t *roun
     *round_out = (uint64_t)d;
 }
 
+/* the largest q of a normal double: 16 - floor(log10(DBL_MIN)) = 324, one more for a first
+ * guess of the exponent one too low */
+#define WIDE_Q_MAX 325
+/* m * 5^WIDE_Q_MAX < 2^53 * 2^755 fits in 13 limbs */
+#define WIDE_LIMBS 14
+
+/* The same for the tiny numbers, 27 < q <= WIDE_Q_MAX and q + e < 0: the product m * 5^q in
+ * little-endian 64-bit limbs, then shifted right by s = -(q + e) bits. The callers' exponent is
+ * at most one off, so the quotient is below 10^18 < 2^64. */
+static void scaled_wide(uint64_t m, int e, int q, uint64_t *floor_out, uint64_t *round_out)
+{
+    uint64_t limb[WIDE_LIMBS] = {m};
+    int n = 1;
+    for (int left = q; left > 0; ) {
+        int k = left < 27 ? left : 27;
+        left -= k;
+        u128 carry = 0;
+        for (int i = 0; i < n; i++) {
+            u128 t = (u128)limb[i] * P5[k] + carry;
+            limb[i] = (uint64_t)t;
+            carry = t >> 64;
+        }
+        if (carry) limb[n++] = (uint64_t)carry;
+    }
+    int s = -(q + e);
+    int w = s >> 6, b = s & 63;             /* the quotient's lowest bit: bit b of limb w */
+    uint64_t lo = w < n ? limb[w] : 0, hi = w + 1 < n ? limb[w + 1] : 0;
+    uint64_t d = b ? (lo >> b) | (hi << (64 - b)) : lo;
+    int h = s - 1;                          /* the half bit; the product has more than s bits */
+    int hw = h >> 6, hb = h & 63;
+    int half = (int)((limb[hw] >> hb) & 1);
+    uint64_t below = limb[hw] & ((1ULL << hb) - 1);
+    for (int i = 0; i < hw; i++) below |= limb[i];
+    *floor_out = d;
+    if (half && (below || (d & 1))) d += 1;
+    *round_out = d;
+}
+
 static int slow(double x, char *out)
 {
     if (isnan(x)) { memcpy(out, "nan", 3); return 3; }
@@ -59,10 +102,15 @@ static const char DIGIT_PAIRS[201] =
 static int format17(double x, char *out)
 {
     double ax = fabs(x);
-    if (!(ax >= 1e-11 && ax < 1e17)) return slow(x, out);
+    if (ax == 0) {
+        if (signbit(x)) { memcpy(out, "-0", 2); return 2; }
+        *out = '0';
+        return 1;
+    }
+    if (!(ax >= DBL_MIN && ax < 1e17)) return slow(x, out);
     uint64_t bits;
     memcpy(&bits, &ax, sizeof bits);
-    int biased = (int)(bits >> 52);                  /* normal here: 1e-11 is far above */
+    int biased = (int)(bits >> 52);                  /* normal here */
     uint64_t m = (bits & ((1ULL << 52) - 1)) | (1ULL << 52);
     int e = biased - 1075;                           /* ax = m * 2^e */
     /* floor(log10(ax)) is floor((e2 - 1) log10 2) or one more, ax in [2^(e2-1), 2^e2) */
@@ -71,8 +119,9 @@ static int format17(double x, char *out)
     uint64_t fl = 0, d = 0;
     for (int tries = 0; ; tries++) {        /* X = floor(log10(|x|)), exactly */
         int q = 16 - X;
-        if (tries == 3 || q < 0 || q > 27) return slow(x, out);
-        scaled(m, e, q, &fl, &d);
+        if (tries == 3 || q < 0 || q > WIDE_Q_MAX) return slow(x, out);
+        if (q <= 27) scaled(m, e, q, &fl, &d);
+        else scaled_wide(m, e, q, &fl, &d);
         if (fl >= P10_17) X += 1;
         else if (fl < P10_16) X -= 1;
         else break;
