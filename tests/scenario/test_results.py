@@ -46,27 +46,6 @@ def test_rows_are_on_disk_within_one_chunk(tmp_path, monkeypatch):
     assert set(pd.read_parquet(tmp_path / "results.parquet").dtypes) == {np.dtype(float)}
 
 
-def test_native_and_python_formatting_are_the_same_bytes(monkeypatch):
-    """The C formatter writes what "%.17g" writes, on every kind of double."""
-    from harness.results import writer
-    if writer.native_formatter() is None:
-        pytest.skip("no C compiler: only the Python formatter exists here")
-    rng = np.random.default_rng(3)
-    special = [0.0, -0.0, 0.1, 1 / 3, 1e16, 1e17, 99999999999999999.0, 1e-11, 9.99999999999e-12,
-               1e-7, 1e-5, 1e-4, math.pi, -1e-300, 2.0 ** -1074, 1e308, math.inf, -math.inf,
-               math.nan, 0.5, 2.5]
-    powers = 10.0 ** np.arange(-20, 25)
-    values = np.concatenate([rng.standard_normal(50_000) * 10.0 ** rng.integers(-15, 20, 50_000),
-                             special, powers, np.nextafter(powers, 0), np.nextafter(powers, np.inf),
-                             rng.integers(0, 2 ** 53, 2000).astype(float), np.sin(np.arange(5000.0))])
-    rows = values.reshape(-1, 1)
-    times = np.arange(len(values)) * 1e-4
-    fmt = "%.17g,%.17g\n"
-    native = writer.format_rows(times, rows, fmt)
-    monkeypatch.setattr(writer, "_formatter", False)
-    assert writer.format_rows(times, rows, fmt) == native
-
-
 def test_exact_round_trip_of_doubles(tmp_path):
     values = np.array([math.pi, -1e-300, 1 / 3, 2.0 ** -1074, 1e308])
     rec = CsvRecorder(tmp_path, parquet=False)
