@@ -19,7 +19,7 @@ typedef unsigned __int128 u128;
 static const uint64_t P10_16 = 10000000000000000ULL;      /* 10^16 */
 static const uint64_t P10_17 = 100000000000000000ULL;     /* 10^17 */
 
-/* 5^0 .. 5^27: the largest powers of 5 below 2^64 */
+/* 5^0 .. 5^27: the powers of 5 that fit in 64 bits */
 static const uint64_t P5[28] = {
     1ULL, 5ULL, 25ULL, 125ULL, 625ULL, 3125ULL, 15625ULL, 78125ULL, 390625ULL, 1953125ULL,
     9765625ULL, 48828125ULL, 244140625ULL, 1220703125ULL, 6103515625ULL, 30517578125ULL,
