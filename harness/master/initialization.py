@@ -14,9 +14,9 @@ from harness.master.system import Options
 #: max |residual| accepted by the steady-state initialization (residuals are p.u. quantities:
 #: 1e-8 p.u. is far below anything a plot or a verdict can see)
 STEADY_STATE_TOLERANCE = 1e-8
-#: up to this many unknowns the solve is scipy's dense `hybr` (a finite-difference Jacobian:
-#: n evaluations each, cheap for the paper's one- and two-converter cases, whose results it
-#: keeps exactly); above it Newton-Krylov, whose Jacobian-vector products cost one evaluation
+#: up to this many unknowns the solve is a dense Newton iteration (`_newton`: a
+#: finite-difference Jacobian of n evaluations each, cheap for the paper's one- and
+#: two-converter cases), scipy's `hybr` where it fails; above it Newton-Krylov, whose Jacobian-vector products cost one evaluation
 #: each, so a plant of N converters costs O(N) per evaluation times a count that does not grow
 #: with N (each u_q depends mainly on its own delta0: the Jacobian is the identity up to a
 #: scale plus coupling through the shared impedances, and the Krylov solves converge in a few
@@ -93,13 +93,85 @@ def solve_steady_state(units: dict[str, Unit], resolve: Callable[[], None]) -> d
 
 
 def _solve(evaluate: Callable[[np.ndarray], np.ndarray], x0: np.ndarray) -> tuple[np.ndarray, str]:
-    """(x, solver message) with evaluate(x) ~ 0: dense `hybr` for a few unknowns, else
-    Newton-Krylov (see DENSE_LIMIT)."""
-    from scipy.optimize import NoConvergence, newton_krylov, root
-
+    """(x, solver message) with evaluate(x) ~ 0: dense Newton for a few unknowns, scipy's
+    `hybr` from the same guess where Newton fails, else Newton-Krylov (see DENSE_LIMIT)."""
     if len(x0) <= DENSE_LIMIT:
-        sol = root(evaluate, x0, method="hybr", options={"xtol": 1e-13})
-        return sol.x, sol.message.strip()
+        x, message = _newton(evaluate, x0)
+        if x is not None:
+            return x, message
+        x, hybr_message = _hybr(evaluate, x0)
+        return x, f"{message}; then scipy hybr: {hybr_message}"
+    return _newton_krylov(evaluate, x0)
+
+
+#: Newton stops once max|residual| is below this (a hundredth of the check after the solve) ...
+NEWTON_RESIDUAL = STEADY_STATE_TOLERANCE / 100
+#: ... and the next Newton step, the distance to the root to first order, is below this times
+#: max(1, max|x|): the relative step at which `hybr` stops (its xtol), so both agree to ~1e-13
+NEWTON_STEP = 1e-13
+NEWTON_ITERATIONS = 50
+#: step halvings of the line search: 2^-30 ~ 1e-9 of the Newton step
+NEWTON_HALVINGS = 30
+
+
+def _newton(evaluate: Callable[[np.ndarray], np.ndarray],
+            x0: np.ndarray) -> tuple[np.ndarray | None, str]:
+    """Damped Newton in numpy: (x, message), x None where it fails (singular Jacobian, no
+    decrease along the step, no convergence), for `hybr` to try.
+
+    Not scipy's `root`: the first ``import scipy.optimize`` alone takes ~0.25 s, more than the
+    whole run of the paper's two-converter case, whose front end's guess (the network algebra's
+    steady-state angles) is a root already to round-off: one Jacobian settles it.
+    Forward-difference Jacobian (n evaluations), a backtracking line search on max|F|.
+    """
+    x = np.array(x0, dtype=float)
+    f = evaluate(x)
+    evaluations = 1
+    for iteration in range(NEWTON_ITERATIONS):
+        if not np.all(np.isfinite(f)):
+            return None, f"Newton: residual not finite at x = {x.tolist()}"
+        norm = np.max(np.abs(f))
+        jacobian = np.empty((len(x), len(x)))
+        for i, h in enumerate(np.sqrt(np.finfo(float).eps) * np.maximum(1.0, np.abs(x))):
+            xh = x.copy()
+            xh[i] += h
+            jacobian[:, i] = (evaluate(xh) - f) / (xh[i] - x[i])
+        evaluations += len(x)
+        try:
+            step = np.linalg.solve(jacobian, -f)
+        except np.linalg.LinAlgError:
+            return None, f"Newton: singular Jacobian at x = {x.tolist()}"
+        if not np.all(np.isfinite(step)):
+            return None, f"Newton: singular Jacobian at x = {x.tolist()}"
+        if norm <= NEWTON_RESIDUAL and np.max(np.abs(step)) <= NEWTON_STEP * max(1.0, np.max(np.abs(x))):
+            return x, f"Newton converged: {iteration} steps, {evaluations} evaluations"
+        for _ in range(NEWTON_HALVINGS + 1):
+            trial = x + step
+            f_trial = evaluate(trial)
+            evaluations += 1
+            if np.all(np.isfinite(f_trial)) and np.max(np.abs(f_trial)) < norm:
+                break
+            step = step / 2
+        else:
+            if norm <= NEWTON_RESIDUAL:       # at the residual's round-off floor: done
+                return x, f"Newton converged: {iteration} steps, {evaluations} evaluations"
+            return None, (f"Newton: no decrease of max|residual| = {norm:.3g} along the step "
+                          f"({NEWTON_HALVINGS} halvings)")
+        x, f = trial, f_trial
+    return None, f"Newton did not converge in {NEWTON_ITERATIONS} iterations"
+
+
+def _hybr(evaluate: Callable[[np.ndarray], np.ndarray], x0: np.ndarray) -> tuple[np.ndarray, str]:
+    from scipy.optimize import root
+
+    sol = root(evaluate, x0, method="hybr", options={"xtol": 1e-13})
+    return sol.x, sol.message.strip()
+
+
+def _newton_krylov(evaluate: Callable[[np.ndarray], np.ndarray],
+                   x0: np.ndarray) -> tuple[np.ndarray, str]:
+    from scipy.optimize import NoConvergence, newton_krylov
+
     try:
         # a tenth of the acceptance tolerance, so that the check after the solve passes
         # scipy's convergence test divides norms by its infinite default x_rtol; an infinite
