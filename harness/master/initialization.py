@@ -14,12 +14,12 @@ from harness.master.system import Options
 #: max |residual| accepted by the steady-state initialization (residuals are p.u. quantities:
 #: 1e-8 p.u. is far below anything a plot or a verdict can see)
 STEADY_STATE_TOLERANCE = 1e-8
-#: up to this many unknowns the solve is a dense Newton iteration (`_newton`: a
-#: finite-difference Jacobian of n evaluations each, cheap for the paper's one- and
-#: two-converter cases), scipy's `hybr` where it fails; above it Newton-Krylov, whose Jacobian-vector products cost one evaluation
-#: each, so a plant of N converters costs O(N) per evaluation times a count that does not grow
-#: with N (each u_q depends mainly on its own delta0: the Jacobian is the identity up to a
-#: scale plus coupling through the shared impedances, and the Krylov solves converge in a few
+#: up to this many unknowns the solve is a dense Newton iteration (`_newton`: a finite-difference
+#: Jacobian of n evaluations each, cheap for the paper's one- and two-converter cases), scipy's
+#: `hybr` where it fails; above it Newton-Krylov, whose Jacobian-vector products cost one
+#: evaluation each, so a plant of N converters costs O(N) per evaluation times a count that does
+#: not grow with N (each u_q depends mainly on its own delta0: the Jacobian is the identity up to
+#: a scale plus coupling through the shared impedances, and the Krylov solves converge in a few
 #: iterations) instead of O(N^2) per Jacobian
 DENSE_LIMIT = 8
 
@@ -140,10 +140,11 @@ def _newton(evaluate: Callable[[np.ndarray], np.ndarray],
         try:
             step = np.linalg.solve(jacobian, -f)
         except np.linalg.LinAlgError:
-            return None, f"Newton: singular Jacobian at x = {x.tolist()}"
+            step = np.array([np.nan])
         if not np.all(np.isfinite(step)):
             return None, f"Newton: singular Jacobian at x = {x.tolist()}"
-        if norm <= NEWTON_RESIDUAL and np.max(np.abs(step)) <= NEWTON_STEP * max(1.0, np.max(np.abs(x))):
+        tiny = np.max(np.abs(step)) <= NEWTON_STEP * max(1.0, np.max(np.abs(x)))
+        if norm <= NEWTON_RESIDUAL and tiny:
             return x, f"Newton converged: {iteration} steps, {evaluations} evaluations"
         for _ in range(NEWTON_HALVINGS + 1):
             trial = x + step
