@@ -60,6 +60,117 @@ def test_settle_runs_before_the_start(fmu, recorder):
 
 
 # ---------------------------------------------------------------------------------------------
+# the dense solve (up to DENSE_LIMIT unknowns): Newton in numpy, scipy's hybr where it fails
+
+ROOT = Path(__file__).parents[2]
+PAPER_CASES = {"case_a_ffc": ("vsc1",), "case_b_ffc": ("vsc1", "vsc2")}
+
+
+def paper_case(name, initial_angles=True):
+    from harness.scenario.load import load
+    from harness.scenario.powersystem import compile_scenario
+
+    return compile_scenario(load(ROOT / "scenarios" / f"{name}.toml"),
+                            initial_angles=initial_angles).system
+
+
+def test_small_steady_state_does_not_import_scipy():
+    import json
+    import os
+    import subprocess
+    import sys
+
+    script = (
+        "import json, sys\n"
+        "from harness.master.engine import Master\n"
+        "from harness.scenario.load import load\n"
+        "from harness.scenario.powersystem import compile_scenario\n"
+        "master = Master(compile_scenario(load('scenarios/case_b_ffc.toml')).system)\n"
+        "try:\n"
+        "    master.initialize()\n"
+        "    solved = sorted(master.steady_state)\n"
+        "finally:\n"
+        "    master.close()\n"
+        "print(json.dumps({'solved': solved, 'scipy': sorted(m for m in sys.modules\n"
+        "                                                    if m.split('.')[0] == 'scipy')}))\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
+    out = subprocess.run([sys.executable, "-c", script], cwd=ROOT, env=env, capture_output=True,
+                         text=True, timeout=120, check=True).stdout
+    report = json.loads(out.strip().splitlines()[-1])
+    assert report["solved"] == ["vsc1.delta0", "vsc2.delta0"]
+    assert report["scipy"] == []
+
+
+@pytest.mark.parametrize("initial_angles", [True, False], ids=["front-end-guess", "zero-guess"])
+@pytest.mark.parametrize("case", sorted(PAPER_CASES))
+def test_newton_agrees_with_hybr_on_the_paper_cases(case, initial_angles, monkeypatch):
+    from harness.master import initialization
+
+    found = {}
+
+    def both(evaluate, x0):
+        counted = []
+
+        def counting(x):
+            counted.append(1)
+            return evaluate(x)
+
+        found["newton"], found["newton_message"] = initialization._newton(counting, x0)
+        found["newton_evaluations"] = len(counted)
+        found["hybr"], _ = initialization._hybr(evaluate, x0)
+        found["residual"] = evaluate(found["newton"]) if found["newton"] is not None else None
+        return found["newton"], found["newton_message"]
+
+    monkeypatch.setattr(initialization, "_solve", both)
+    master = Master(paper_case(case, initial_angles))
+    try:
+        master.initialize()
+    finally:
+        master.close()
+    n = len(PAPER_CASES[case])
+    assert found["newton"] is not None, found["newton_message"]
+    # hybr stops at a relative step of 1e-13 (xtol), Newton once its next step is below 1e-13
+    # relative: both are within ~1e-13 rad of the root, angles of order 0.4 rad
+    np.testing.assert_allclose(found["newton"], found["hybr"], rtol=0, atol=1e-12)
+    # Newton's own stop is a hundredth of the tolerance the check after the solve applies
+    assert np.max(np.abs(found["residual"])) <= initialization.STEADY_STATE_TOLERANCE / 100
+    if initial_angles:
+        # the front end's angles solve the network algebra the FMUs implement: at most one
+        # Newton step (a Jacobian of n evaluations, one trial, the Jacobian that stops it)
+        assert found["newton_evaluations"] <= 2 * (n + 1) + 1, found["newton_message"]
+
+
+def singular_at_origin(x):
+    """x + 2y = 5, xy = 2: roots (1, 2) and (4, 1/2) by hand (y = 2 or 1/2); the Jacobian
+    [[1, 2], [y, x]] is singular at the origin, exactly so in forward differences (xy is 0
+    along both axes)."""
+    return np.array([x[0] + 2 * x[1] - 5, x[0] * x[1] - 2])
+
+
+def test_newton_failing_falls_back_to_hybr():
+    from harness.master import initialization
+
+    x0 = np.zeros(2)
+    x, message = initialization._newton(singular_at_origin, x0)
+    assert x is None and "singular Jacobian" in message
+    x, message = initialization._solve(singular_at_origin, x0)
+    assert "then scipy hybr: The solution converged" in message
+    roots = np.array([[1.0, 2.0], [4.0, 0.5]])
+    assert np.min(np.max(np.abs(roots - x), axis=1)) < 1e-12, x
+    assert np.max(np.abs(singular_at_origin(x))) <= initialization.STEADY_STATE_TOLERANCE
+
+
+def test_both_solvers_failing_is_reported(fmu, recorder):
+    # sin(delta0) = 1.5 has no solution: Newton stalls at the minimum |uq| = 0.5, so does hybr
+    with pytest.raises(MasterError, match=r"found no solution for pll.delta0 from the initial "
+                                          r"guess 0: residuals pll.uq = .*solver: Newton: .*"
+                                          r"; then scipy hybr: \w+"):
+        Master(angle_system(fmu, "steady-state", u=1.5)).run(recorder)
+    assert not recorder.opened
+
+
+# ---------------------------------------------------------------------------------------------
 # a 50-converter plant: the scalable (Newton-Krylov) solve against an independent reference
 
 FEEDERS, PER = 5, 10
