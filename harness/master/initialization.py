@@ -120,8 +120,9 @@ def _newton(evaluate: Callable[[np.ndarray], np.ndarray],
     decrease along the step, no convergence), for `hybr` to try.
 
     Not scipy's `root`: the first ``import scipy.optimize`` alone takes ~0.25 s, more than the
-    whole run of the paper's two-converter case, whose front end's guess (the network algebra's
-    steady-state angles) is a root already to round-off: one Jacobian settles it.
+    rest of `cosim run`'s run of the paper's two-converter Case B (~0.15 s), whose front end's
+    guess (the network algebra's steady-state angles) is a root already to round-off: one
+    Jacobian settles it (n + 1 evaluations).
     Forward-difference Jacobian (n evaluations), a backtracking line search on max|F|.
     """
     x = np.array(x0, dtype=float)
