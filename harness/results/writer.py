@@ -54,17 +54,26 @@ def native_formatter():
     return _formatter or None
 
 
-def format_rows(times: np.ndarray, rows: np.ndarray, row_format: str) -> bytes:
-    """CSV lines of `times` and the 2-D `rows`, numbers as "%.17g"."""
+def format_rows(times: np.ndarray, rows: np.ndarray, row_format: str,
+                scratch: bytearray | None = None) -> bytes | memoryview:
+    """CSV lines of `times` and the 2-D `rows`, numbers as "%.17g".
+
+    `scratch`: a buffer the caller keeps from chunk to chunk (grown here when short); the C
+    formatter then writes into it and the lines come back as a view of it, valid until the
+    next call (no buffer is allocated, zero-filled and copied per chunk)."""
     native = native_formatter()
     if native is None:
         return "".join(row_format % (t, *r) for t, r in zip(times.tolist(), rows.tolist())).encode()
     times = np.ascontiguousarray(times, dtype=float)
     rows = np.ascontiguousarray(rows, dtype=float)
     n, m = rows.shape
-    out = ctypes.create_string_buffer(max(1, n * (m + 1) * _NUMBER_BYTES + n))
-    size = native[0](times.ctypes.data, rows.ctypes.data, n, m, out)
-    return out.raw[:size]
+    need = max(1, n * (m + 1) * _NUMBER_BYTES + n)
+    out = scratch if scratch is not None else bytearray(need)
+    if len(out) < need:
+        out.extend(bytes(need - len(out)))
+    address = ctypes.addressof(ctypes.c_char.from_buffer(out))
+    size = native[0](times.ctypes.data, rows.ctypes.data, n, m, address)
+    return memoryview(out)[:size] if scratch is not None else bytes(out[:size])
 
 
 class CsvRecorder:
@@ -89,6 +98,7 @@ class CsvRecorder:
         self._pq = None                 # (pyarrow, pyarrow.parquet, writer) while open
         self._pq_parts: list[tuple[np.ndarray, np.ndarray]] = []
         self._pq_values = 0
+        self._scratch = bytearray()      # the formatted lines of a chunk, reused
 
     def open(self, names: Sequence[str]) -> None:
         self.folder.mkdir(parents=True, exist_ok=True)
@@ -147,7 +157,12 @@ class CsvRecorder:
         self._last_flush = time.monotonic()
 
     def _write(self, times: np.ndarray, rows: np.ndarray) -> None:
-        self._file.write(format_rows(times, rows, self._format))
+        lines = format_rows(times, rows, self._format, self._scratch)
+        try:
+            self._file.write(lines)
+        finally:
+            if isinstance(lines, memoryview):
+                lines.release()          # so that the next chunk may grow the buffer
         self._file.flush()
         if self._pq is not None:
             self._pq_parts.append((np.array(times, dtype=float), np.array(rows, dtype=float)))
