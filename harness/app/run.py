@@ -140,6 +140,9 @@ def run_case(loaded: LoadedScenario, out: Path, *, quiet: bool = False, say=prin
     from harness.scenario.verify import check_system
 
     t0 = time.perf_counter()
+    if parquet:
+        from harness.results.writer import preload_parquet
+        preload_parquet()                # while the scenario compiles
     compiled = check_system(loaded, compile_scenario(loaded))
     compiled, precheck_s = precheck(loaded, compiled)
     sc = loaded.model

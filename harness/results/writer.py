@@ -1,20 +1,24 @@
-"""A recorder that streams rows to CSV in chunks while the master runs.
+"""A recorder that streams rows to CSV (and Parquet) in chunks while the master runs.
 
-Rows are written in chunks: `write(t, row)` buffers a row and the buffer goes to disk (written
-and flushed) when it holds `CHUNK_ROWS` rows or `CHUNK_SECONDS` s of wall time have passed
-since the last write to disk; `write_rows(times, rows)` (the native executor's chunks) goes to
-disk at once. So a run that dies part way (even a crash of the process) loses at most the rows
-of one chunk: 1000 rows or 0.1 s of wall time, whichever comes first; a failure the master
-reports (an FMU's fmi2Error, a loop that does not converge, Ctrl-C) closes the recorder and
-loses nothing. Numbers are written as "%.17g" (every double round-trips), by a small C
-formatter when a C compiler is available (the same bytes, several times faster), else by Python.
-When pyarrow is importable the same chunks also go to results.parquet (every column float64,
-row groups of about `PARQUET_GROUP_VALUES` values); its footer is written at close, so the
-Parquet file is readable once the run has ended, failed or not; the CSV is the copy a crash leaves.
+Rows are written in chunks: `write(t, row)` buffers a row and the buffer is handed to the
+writer thread (`background.py`) when it holds `CHUNK_ROWS` rows or `CHUNK_SECONDS` s of wall
+time have passed since the last hand-over; `write_rows(times, rows)` (the native executor's
+chunks) is handed over at once. The thread formats and writes the CSV (written and flushed per
+chunk) while the master steps on. So a run that dies part way (even a crash of the process)
+loses at most three chunks: the one being filled, the one waiting and the one being written,
+1500 rows or 0.15 s of wall time, whichever comes first; a failure the master reports (an FMU's
+fmi2Error, a loop that does not converge, a timeout, Ctrl-C) closes the recorder, which waits
+for the thread: it loses nothing. Numbers are written as "%.17g" (every double round-trips), by
+a small C formatter when a C compiler is available (the same bytes, several times faster), else
+by Python. When pyarrow is installed the same chunks also go to results.parquet (every column
+float64); its footer is written at close, so the Parquet file is readable once the run has
+ended, failed or not; the CSV is the copy a crash leaves.
 """
 from __future__ import annotations
 
 import ctypes
+import sys
+import threading
 import time
 from pathlib import Path
 from typing import Sequence
@@ -22,14 +26,17 @@ from typing import Sequence
 import numpy as np
 
 from harness import cbuild
+from harness.results.background import BackgroundWriter
 
 CSV = "results.csv"
 PARQUET = "results.parquet"
-#: the most rows a crash can lose: one chunk
-CHUNK_ROWS = 1000
-CHUNK_SECONDS = 0.1
-#: values (rows * columns) buffered for one Parquet row group
-PARQUET_GROUP_VALUES = 1 << 22
+#: a chunk: rows handed to the writer thread at once, and the most wall time between two
+#: hand-overs (a crash loses at most three chunks, see above)
+CHUNK_ROWS = 500
+CHUNK_SECONDS = 0.05
+#: values (rows * columns) of one Parquet row group: large enough for fast reads, small enough
+#: to be written while the run goes on
+PARQUET_GROUP_VALUES = 1 << 18
 #: bytes one formatted number takes at most ("-1.2345678901234567e-308" and a comma)
 _NUMBER_BYTES = 25
 
@@ -76,6 +83,91 @@ def format_rows(times: np.ndarray, rows: np.ndarray, row_format: str,
     return memoryview(out)[:size] if scratch is not None else bytes(out[:size])
 
 
+class CsvSink:
+    """results.csv: the lines of each chunk written and flushed (on the writer thread)."""
+
+    def __init__(self, path: Path, row_format: str):
+        self.path = path
+        self._file = open(path, "ab")
+        self._format = row_format
+        self._scratch = bytearray()      # the formatted lines of a chunk, reused
+
+    def write(self, times: np.ndarray, rows: np.ndarray) -> None:
+        lines = format_rows(times, rows, self._format, self._scratch)
+        try:
+            self._file.write(lines)
+        finally:
+            if isinstance(lines, memoryview):
+                lines.release()          # so that the next chunk may grow the buffer
+        self._file.flush()
+
+    def close(self) -> None:
+        self._file.close()
+
+
+class ParquetSink:
+    """results.parquet in row groups of about PARQUET_GROUP_VALUES values; `open()` (on the
+    writer thread: pyarrow's import takes 15-40 ms the first time) imports pyarrow and opens it."""
+
+    def __init__(self, path: Path, names: Sequence[str]):
+        self.path = path
+        self._names = ["time", *names]
+        self._writer = None
+        self._parts: list[tuple[np.ndarray, np.ndarray]] = []
+        self._values = 0
+
+    def open(self):
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+        self._pa = pa
+        self._schema = pa.schema([(n, pa.float64()) for n in self._names])
+        # float signals do not repeat: dictionary encoding only costs (40x the time)
+        self._writer = pq.ParquetWriter(self.path, self._schema, use_dictionary=False)
+
+    def write(self, times: np.ndarray, rows: np.ndarray) -> None:
+        self._parts.append((times, rows))
+        self._values += rows.size + len(times)
+        if self._values >= PARQUET_GROUP_VALUES:
+            self._group()
+
+    def _group(self) -> None:
+        if not self._parts:
+            return
+        pa = self._pa
+        times = np.concatenate([t for t, _ in self._parts])
+        columns = np.concatenate([r for _, r in self._parts]).T
+        self._parts, self._values = [], 0
+        # from the buffers directly: pa.array() would import pandas to check for its types
+        arrays = [pa.Array.from_buffers(pa.float64(), len(times),
+                                        [None, pa.py_buffer(np.ascontiguousarray(c))])
+                  for c in [times, *columns]]
+        self._writer.write_table(pa.Table.from_arrays(arrays, schema=self._schema))
+
+    def close(self) -> None:
+        if self._writer is None:
+            return                       # open() failed: the writer reports why
+        try:
+            self._group()
+        finally:
+            self._writer.close()
+
+
+def _pyarrow_installed() -> bool:
+    import importlib.util
+    return importlib.util.find_spec("pyarrow") is not None
+
+
+def preload_parquet() -> None:
+    """Start importing pyarrow on a thread of its own, if it is installed and not imported yet.
+
+    The import takes 15-40 ms the first time in a process; begun before a run (while its
+    scenario compiles), it is done by the time the first rows reach results.parquet. Not a
+    daemon thread: a process never exits in the middle of an import."""
+    if "pyarrow.parquet" in sys.modules or not _pyarrow_installed():
+        return
+    threading.Thread(target=lambda: __import__("pyarrow.parquet"), name="gridsync-preload").start()
+
+
 class CsvRecorder:
     """`open(names)`, `write(t, row)`, `write_rows(times, rows)`, `close()`: the master's
     recorder interface."""
@@ -89,43 +181,29 @@ class CsvRecorder:
         self.last_time: float | None = None
         self.last_row: np.ndarray | None = None
         self._parquet = parquet
-        self._file = None
-        self._format = ""
+        self._writer: BackgroundWriter | None = None
+        self._parquet_target: Path | None = None
         self._times = np.zeros(0)
         self._buffer = np.zeros((0, 0))
         self._pending = 0
         self._last_flush = 0.0
-        self._pq = None                 # (pyarrow, pyarrow.parquet, writer) while open
-        self._pq_parts: list[tuple[np.ndarray, np.ndarray]] = []
-        self._pq_values = 0
-        self._scratch = bytearray()      # the formatted lines of a chunk, reused
 
     def open(self, names: Sequence[str]) -> None:
         self.folder.mkdir(parents=True, exist_ok=True)
         self.names = list(names)
-        self._file = open(self.path, "wb")
-        self._file.write((",".join(["time", *self.names]) + "\n").encode())
-        self._file.flush()
+        with open(self.path, "wb") as f:
+            f.write((",".join(["time", *self.names]) + "\n").encode())
         # repr-exact floats: 17 significant digits round-trip a double
-        self._format = ",".join(["%.17g"] * (len(self.names) + 1)) + "\n"
+        sinks: list = [CsvSink(self.path, ",".join(["%.17g"] * (len(self.names) + 1)) + "\n")]
+        self.parquet_path = self._parquet_target = None
+        if self._parquet and _pyarrow_installed():
+            self._parquet_target = self.path.with_name(PARQUET)
+            sinks.append(ParquetSink(self._parquet_target, self.names))
+        self._writer = BackgroundWriter(sinks)
         self._times = np.zeros(CHUNK_ROWS)
         self._buffer = np.zeros((CHUNK_ROWS, len(self.names)))
         self._pending = 0
         self._last_flush = time.monotonic()
-        self._pq = None
-        self.parquet_path = None
-        if self._parquet:
-            try:
-                import pyarrow as pa
-                import pyarrow.parquet as pq
-            except ImportError:
-                pass
-            else:
-                schema = pa.schema([(n, pa.float64()) for n in ["time", *self.names]])
-                target = self.path.with_name(PARQUET)
-                # float signals do not repeat: dictionary encoding only costs (40x the time)
-                self._pq = (pa, pq.ParquetWriter(target, schema, use_dictionary=False), schema,
-                            target)
 
     def write(self, t: float, row) -> None:
         """One row (copied: the caller may reuse `row`); on disk within one chunk."""
@@ -139,66 +217,42 @@ class CsvRecorder:
             self.flush()
 
     def write_rows(self, times: np.ndarray, rows: np.ndarray) -> None:
-        """A chunk of rows (``rows[i]`` at ``times[i]``), written to disk at once."""
+        """A chunk of rows (``rows[i]`` at ``times[i]``), handed to the writer at once."""
         if len(times) == 0:
             return
         self.flush()
-        self._write(np.asarray(times), np.asarray(rows))
+        self._put(times, rows)
         self.rows += len(times)
         self.last_time = float(times[-1])
         self.last_row = np.array(rows[-1], dtype=float)
 
     def flush(self) -> None:
-        """The buffered rows to disk."""
+        """The buffered rows to the writer thread."""
         if self._pending:
             n, self._pending = self._pending, 0
             self.last_row = self._buffer[n - 1].copy()
-            self._write(self._times[:n], self._buffer[:n])
+            self._put(self._times[:n], self._buffer[:n])
         self._last_flush = time.monotonic()
 
-    def _write(self, times: np.ndarray, rows: np.ndarray) -> None:
-        lines = format_rows(times, rows, self._format, self._scratch)
-        try:
-            self._file.write(lines)
-        finally:
-            if isinstance(lines, memoryview):
-                lines.release()          # so that the next chunk may grow the buffer
-        self._file.flush()
-        if self._pq is not None:
-            self._pq_parts.append((np.array(times, dtype=float), np.array(rows, dtype=float)))
-            self._pq_values += rows.size + len(times)
-            if self._pq_values >= PARQUET_GROUP_VALUES:
-                self._parquet_group()
+    def _put(self, times: np.ndarray, rows: np.ndarray) -> None:
+        self._writer.put(times, rows)
 
-    def _parquet_group(self) -> None:
-        if not self._pq_parts:
-            return
-        pa, writer, schema, _ = self._pq
-        times = np.concatenate([t for t, _ in self._pq_parts])
-        columns = np.concatenate([r for _, r in self._pq_parts]).T
-        self._pq_parts, self._pq_values = [], 0
-        # from the buffers directly: pa.array() would import pandas to check for its types
-        arrays = [pa.Array.from_buffers(pa.float64(), len(times),
-                                        [None, pa.py_buffer(np.ascontiguousarray(c))])
-                  for c in [times, *columns]]
-        writer.write_table(pa.Table.from_arrays(arrays, schema=schema))
+    def wait_written(self) -> None:
+        """Until every row handed to the writer thread is on disk (rows still buffered here are
+        not: `flush()` first for those)."""
+        if self._writer is not None:
+            self._writer.wait()
 
     def close(self) -> None:
-        if self._file is None:
+        """Every row on disk, the files closed; raises the writer's error (OSError)."""
+        if self._writer is None:
             return
         try:
             self.flush()
         finally:
-            self._file.close()
-            self._file = None
-            if self._pq is not None:
-                try:
-                    self._parquet_group()
-                finally:
-                    writer, target = self._pq[1], self._pq[3]
-                    self._pq = None
-                    writer.close()
-                self.parquet_path = target
+            writer, self._writer = self._writer, None
+            writer.close()
+        self.parquet_path = self._parquet_target
 
     @property
     def final_values(self) -> dict[str, float]:
@@ -207,4 +261,3 @@ class CsvRecorder:
         if self.last_row is None:
             return {}
         return {n: float(v) for n, v in zip(self.names, np.asarray(self.last_row, dtype=float))}
-

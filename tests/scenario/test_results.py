@@ -11,8 +11,9 @@ from harness.results.summary import write_summary
 from harness.results.writer import CsvRecorder
 
 
-def test_rows_are_on_disk_within_one_chunk(tmp_path, monkeypatch):
-    """A crash loses at most one chunk: CHUNK_ROWS rows or CHUNK_SECONDS of wall time."""
+def test_rows_are_handed_to_the_writer_in_chunks(tmp_path, monkeypatch):
+    """Rows go to the writer thread in chunks of CHUNK_ROWS rows or CHUNK_SECONDS of wall time
+    (what a crash can lose on top of the two chunks the writer holds: tests/results/test_background.py)."""
     from harness.results import writer
     clock = [0.0]
     monkeypatch.setattr(writer.time, "monotonic", lambda: clock[0])
@@ -21,6 +22,7 @@ def test_rows_are_on_disk_within_one_chunk(tmp_path, monkeypatch):
     row = np.zeros(2)
 
     def lines():
+        rec.wait_written()
         return (tmp_path / "results.csv").read_text().splitlines()
     for k in range(3):
         row[:] = (k, 0.1 * k)                  # the master reuses one buffer
@@ -31,7 +33,7 @@ def test_rows_are_on_disk_within_one_chunk(tmp_path, monkeypatch):
     row[:] = (3, 0.3)
     rec.write(3e-3, row)
     assert len(lines()) == 5
-    for k in range(4, 4 + writer.CHUNK_ROWS):   # a full chunk goes to disk without waiting
+    for k in range(4, 4 + writer.CHUNK_ROWS):   # a full chunk goes without waiting
         row[:] = (k, 0.1 * k)
         rec.write(k * 1e-3, row)
     assert len(lines()) == 1 + 4 + writer.CHUNK_ROWS

@@ -26,10 +26,10 @@ from harness.master.errors import MasterError
 from harness.master.native.binding import (DONE, EVENT, FMU_ERROR, FULL, LIMIT, LOOP, NONFINITE,
                                            NativeUnavailable, Program, State, library)
 
-#: rows per chunk handed to the recorder, and the most wall time between two chunks: a crash
-#: loses at most one chunk
-ROWS = 1000
-WALL_LIMIT = 0.1
+#: rows per chunk handed to the recorder, and the most wall time between two chunks (the
+#: recorder's writer thread keeps at most two more: a crash loses at most three chunks)
+ROWS = 500
+WALL_LIMIT = 0.05
 
 __all__ = ["DONE", "EVENT", "FULL", "LIMIT", "NativeLoop", "NativeUnavailable", "Program", "ROWS",
            "WALL_LIMIT", "nonfinite_error"]
