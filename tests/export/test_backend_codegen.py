@@ -98,3 +98,18 @@ def test_array_index_out_of_range_is_an_error(tmp_path):
         assert any("index 9 of Test_powsum.p is outside 1..8" in m for m in d.errors()), d.log
     finally:
         d.close()
+
+
+def test_repeated_math_calls_on_a_variable_are_hoisted():
+    """sin(x) written twice is computed once, first; a variable the lines assign is left alone."""
+    from harness.export.backend.codegen import _hoist_calls
+    lines = ["    m->dr[3] = sin((double)m->r[1]) * m->dr[1];",
+             "    m->dr[4] = cos((double)m->r[1]) + sin((double)m->r[1]);",
+             "    m->r[2] = 1.0;",
+             "    m->dr[5] = exp((double)m->r[2]) + exp((double)m->r[2]) + cos((double)m->r[7]);"]
+    out = _hoist_calls(lines)
+    assert out[0] == "    const double gs_call0 = sin((double)m->r[1]);"
+    assert len(out) == len(lines) + 1
+    assert out[1] == "    m->dr[3] = gs_call0 * m->dr[1];"
+    assert out[2] == "    m->dr[4] = cos((double)m->r[1]) + gs_call0;"     # cos once: not hoisted
+    assert out[4] == lines[3]                        # r[2] is assigned here; cos(r[7]) occurs once

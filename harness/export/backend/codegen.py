@@ -1,6 +1,9 @@
 """FlatModel -> the model-specific C file (`model.c`) the GridSync runtime is compiled with."""
 from __future__ import annotations
 
+import re
+from collections import Counter
+
 from harness.export.ir import (AlgorithmBlock, Assert, Assign, Binary, Block, Call, Const,
                                Equation, Expr, FlatModel, Function, IfExpr, IndexedRef, Initial, Pre, Ref,
                                Reinit, Sample, Stmt, Time, Unary)
@@ -288,6 +291,30 @@ def _two_units(out: list[str], deferred: list[list[str]], shared: bool) -> list[
             + ["#endif", unit + "1"] + second + ["#endif", ""])
 
 
+#: a math function of one Real variable, as the generator writes it
+_CALL_OF_VARIABLE = re.compile(r"\b(sin|cos|tan|exp|log|sqrt|atan|sinh|cosh|tanh)"
+                               r"\(\(double\)m->r\[(\d+)\]\)")
+_ASSIGNED = re.compile(r"m->r\[(\d+)\] = ")
+
+
+def _hoist_calls(lines: list[str]) -> list[str]:
+    """`lines` with every math call on a variable that occurs more than once, and whose variable
+    the lines never assign, computed once into a constant declared first. The derivative code
+    stores through `m->dr`, which a C compiler must assume may alias `m->r`, so it cannot see
+    that `sin(m->r[k])` is the same value each time (4 sin/cos pairs per call of the VSC's, 1
+    after). Values are the same bits: the same function of the same value, computed earlier
+    (a math function sets no flag anyone reads: FMUs are built with -fno-math-errno)."""
+    assigned = {int(k) for line in lines for k in _ASSIGNED.findall(line)}
+    counts = Counter(m.group(0) for line in lines for m in _CALL_OF_VARIABLE.finditer(line)
+                     if int(m.group(2)) not in assigned)
+    names = {call: f"gs_call{k}" for k, call in enumerate(c for c, n in counts.items() if n > 1)}
+    if not names:
+        return list(lines)
+    head = [f"    const double {name} = {call};" for call, name in names.items()]
+    swap = re.compile("|".join(re.escape(c) for c in names))
+    return head + [swap.sub(lambda m: names[m.group(0)], line) for line in lines]
+
+
 def _chunks(parts: list[list[str]]) -> list[list[str]]:
     """Consecutive parts packed into chunks of at most CHUNK_LINES lines (a longer part alone).
     The braces that only group an algorithm's statements are dropped: a chunk may end inside."""
@@ -392,18 +419,22 @@ def generate_model_c(model: FlatModel, table: VariableTable, guid: str = GUID_PL
 
     deferred: list[list[str]] = []          # the parts of long functions, each its own function
 
-    def fn(name: str, comment: str, lines: list[str] | list[list[str]]) -> None:
+    def fn(name: str, comment: str, lines: list[str] | list[list[str]], hoist: bool = False) -> None:
+        """`hoist`: repeated math calls on variables the body never assigns are computed once
+        at its top (see _hoist_calls)."""
+        body = _hoist_calls if hoist else list
         parts = [p if isinstance(p, list) else [p] for p in lines]
         n_lines = sum(len(p) for p in parts)
         if n_lines > CHUNK_LINES:
             for k, chunk in enumerate(_chunks(parts)):
                 out.append(f"void {name}_part{k}(gs_model *m);")
-                deferred.append([f"GS_NOINLINE void {name}_part{k}(gs_model *m)", "{", *chunk, "}", ""])
+                deferred.append([f"GS_NOINLINE void {name}_part{k}(gs_model *m)", "{", *body(chunk),
+                                 "}", ""])
         out.extend([f"/* {comment} */", f"void {name}(gs_model *m)", "{"])
         if n_lines > CHUNK_LINES:
             out.extend(f"    {name}_part{k}(m);" for k in range(_n_chunks(parts)))
         else:
-            out.extend([line for p in parts for line in p] or ["    (void)m;"])
+            out.extend(body([line for p in parts for line in p]) or ["    (void)m;"])
         out.extend(["}", ""])
 
     starts = []
@@ -442,7 +473,7 @@ def generate_model_c(model: FlatModel, table: VariableTable, guid: str = GUID_PL
     for b in model.equations:
         deqs += dg.block_parts(b, scope, "    ")
     fn("gs_model_output_derivatives", "d/dt of the sorted equations into m->dr (states and inputs "
-       "seeded by the runtime)", deqs)
+       "seeded by the runtime)", deqs, hoist=True)
 
     inits = []
     for b in model.initial_equations:
