@@ -4,10 +4,11 @@ Ground floor: the exporter compiles FMU binaries with `find_compiler`; the parts
 that run native code (the master's native loop, out-of-process FMUs, adapters) build their C
 sources with `build`, which caches the result under ``$GRIDSYNC_CACHE`` (default
 ``~/.cache/gridsync``) in ``native/``, keyed by the sha256 of the sources, the flags and the
-compiler's version, so a changed source is rebuilt and an unchanged one is loaded at once.
+compiler (its executable's path, size and date), so a changed source or compiler is rebuilt and an unchanged one is loaded at once.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import shlex
@@ -74,13 +75,18 @@ def run_compiler(cmd: list[str], cwd: Path) -> str:
     return proc.stderr.strip()
 
 
-def _compiler_version(compiler: list[str]) -> str:
+@functools.lru_cache(maxsize=None)
+def _compiler_identity(compiler: tuple[str, ...]) -> str:
+    """What keys a build to the compiler: its executable's real path, size and modification time
+    (an upgraded compiler is another file), which costs a stat instead of running
+    `cc --version` in every process."""
+    exe = shutil.which(compiler[0]) or compiler[0]
     try:
-        proc = subprocess.run(compiler + ["--version"], capture_output=True, text=True, timeout=60,
-                              check=False)
-    except (OSError, subprocess.TimeoutExpired):
-        return ""
-    return proc.stdout.splitlines()[0] if proc.stdout else ""
+        real = os.path.realpath(exe)
+        st = os.stat(real)
+    except OSError:
+        return exe
+    return f"{real}:{st.st_size}:{st.st_mtime_ns}"
 
 
 def build(name: str, sources: dict[str, str], kind: Literal["shared", "executable"] = "shared",
@@ -96,7 +102,7 @@ def build(name: str, sources: dict[str, str], kind: Literal["shared", "executabl
     base = SHARED_FLAGS if kind == "shared" else EXECUTABLE_FLAGS
     all_flags = list(base) + list(flags)
     digest = hashlib.sha256()
-    for part in [kind, *compiler, _compiler_version(compiler), *all_flags, *libraries]:
+    for part in [kind, *compiler, _compiler_identity(tuple(compiler)), *all_flags, *libraries]:
         digest.update(part.encode() + b"\0")
     for file_name in sorted(sources):
         digest.update(file_name.encode() + b"\0" + sources[file_name].encode() + b"\0")
