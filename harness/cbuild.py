@@ -4,7 +4,8 @@ Ground floor: the exporter compiles FMU binaries with `find_compiler`; the parts
 that run native code (the master's native loop, out-of-process FMUs, adapters) build their C
 sources with `build`, which caches the result under ``$GRIDSYNC_CACHE`` (default
 ``~/.cache/gridsync``) in ``native/``, keyed by the sha256 of the sources, the flags and the
-compiler (its executable's path, size and date), so a changed source or compiler is rebuilt and an unchanged one is loaded at once.
+compiler (its executable's path, size and date), so a changed source or compiler is rebuilt
+and an unchanged one is loaded at once.
 """
 from __future__ import annotations
 
