@@ -442,7 +442,7 @@ class Master:
                 if code == DONE or st.points >= st.max_points:
                     return
                 if self._deadline is not None and wallclock.monotonic() > self._deadline:
-                    self.time = st.time      # spans return at least every 0.1 s of wall time
+                    self.time = st.time      # spans return at least every 0.05 s of wall time
                     raise self._timeout()
         finally:
             self.time, self._k = st.time, st.k
@@ -480,7 +480,7 @@ class Master:
 
         `recorder.write(t, row)` gets the same numpy array every time (copy it to keep it);
         the native executor hands a recorder with `write_rows(times, rows)` a chunk of rows at a
-        time (views of its buffer: copy them to keep them), at least every 0.1 s of wall time.
+        time (views of its buffer: copy them to keep them), at least every 0.05 s of wall time.
         `progress(t)` is called with the simulation time about 200 times over the run (the
         native executor: after each chunk).
         On failure the recorder is closed with the rows written so far and the error re-raised

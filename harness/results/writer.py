@@ -206,7 +206,7 @@ class CsvRecorder:
         self._last_flush = time.monotonic()
 
     def write(self, t: float, row) -> None:
-        """One row (copied: the caller may reuse `row`); on disk within one chunk."""
+        """One row (copied: the caller may reuse `row`); to the writer within one chunk."""
         k = self._pending
         self._times[k] = t
         self._buffer[k] = row

@@ -27,6 +27,7 @@
 
 #include <math.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -169,7 +170,10 @@ static void gs_forget(gs_model *m) { m->memo_valid = 0; }
 
 static int gs_same_bits(const double *a, const double *b)
 {
-    return memcmp(a, b, sizeof(double)) == 0;
+    uint64_t x, y;           /* bit patterns: -0.0 differs from 0.0, a NaN equals itself */
+    memcpy(&x, a, sizeof x);
+    memcpy(&y, b, sizeof y);
+    return x == y;
 }
 
 static int gs_at_memo(gs_model *m)
@@ -374,8 +378,8 @@ static int gs_discrete_changed(gs_model *m)
 {
     const gs_model_info *in = m->info;
     int k;
-    if (memcmp(m->i, m->pre_i, sizeof(int) * (size_t)in->n_int) != 0) return 1;
-    if (memcmp(m->b, m->pre_b, sizeof(int) * (size_t)in->n_bool) != 0) return 1;
+    for (k = 0; k < in->n_int; k++) if (m->i[k] != m->pre_i[k]) return 1;
+    for (k = 0; k < in->n_bool; k++) if (m->b[k] != m->pre_b[k]) return 1;
     for (k = 0; k < m->n_discrete; k++)
         if (m->r[m->discrete_vr[k]] != m->pre_r[m->discrete_vr[k]]) return 1;
     return 0;
