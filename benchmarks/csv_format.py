@@ -1,6 +1,7 @@
 """CSV number formatting: the C formatter (harness/results/csvformat.c) against Python's "%.17g".
 
     python benchmarks/csv_format.py [--rows 12001] [--cols 39] [--repeat 5] [--seed 0]
+                                    [--fresh-buffer]
 
 Times `harness.results.writer.format_rows` on a chunk of `--rows` rows of a time and `--cols`
 values (default: the shape of case B's results, scenarios/case_b_ffc.toml), once with the C
@@ -11,9 +12,12 @@ are synthetic, drawn log-uniformly per class:
 - "zero": exact +0.0,
 - "tiny": 1e-20 <= x < 1e-12 (residuals),
 - "negative": -10 < x <= -1e-3.
-Prints ns per value (the chunk's time over its number of values, time column included), best of
-`--repeat` runs of this process' CPU time, which other processes on a shared machine do not
-inflate.
+The C formatter writes into a buffer kept from call to call, as the recorder's CSV sink does
+(`scratch`), so that its column is the formatting, not the allocation and page faults of a new
+10 MB buffer per call and the copies out of it (`--fresh-buffer` times those too, as this
+benchmark did at first). Prints ns per value (the chunk's time over its number of values, time
+column included), best of `--repeat` runs of this process' CPU time, which other processes on a
+shared machine do not inflate.
 """
 from __future__ import annotations
 
@@ -52,14 +56,23 @@ def draw(kind: str, size: int, rng: np.random.Generator) -> np.ndarray:
     raise ValueError(kind)
 
 
-def best_seconds(table: np.ndarray, row_format: str, repeat: int) -> float:
+def best_seconds(table: np.ndarray, row_format: str, repeat: int,
+                 scratch: bytearray | None) -> float:
     times, rows = table[:, 0].copy(), np.ascontiguousarray(table[:, 1:])
+    if scratch is not None:
+        release(writer.format_rows(times, rows, row_format, scratch))   # grows it: not timed
     best = float("inf")
     for _ in range(repeat):
         start = time.process_time()
-        writer.format_rows(times, rows, row_format)
+        lines = writer.format_rows(times, rows, row_format, scratch)
         best = min(best, time.process_time() - start)
+        release(lines)
     return best
+
+
+def release(lines: bytes | memoryview) -> None:
+    if isinstance(lines, memoryview):
+        lines.release()             # so that the scratch buffer may be resized
 
 
 def main() -> None:
@@ -68,20 +81,25 @@ def main() -> None:
     parser.add_argument("--cols", type=int, default=39)
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--fresh-buffer", action="store_true",
+                        help="a new output buffer per call (no scratch buffer kept)")
     args = parser.parse_args()
     if writer.native_formatter() is None:
         sys.exit("no C compiler here: the C formatter cannot be built")
     rng = np.random.default_rng(args.seed)
     row_format = ",".join(["%.17g"] * (args.cols + 1)) + "\n"
     n = args.rows * (args.cols + 1)
-    print(f"{args.rows} rows x {args.cols + 1} values, best of {args.repeat} (CPU time)")
+    buffer = "a new buffer per call" if args.fresh_buffer else "a kept buffer"
+    print(f"{args.rows} rows x {args.cols + 1} values, best of {args.repeat} (CPU time), "
+          f"C into {buffer}")
     print(f"{'values':<10} {'C ns/value':>11} {'Python ns/value':>16} {'speed-up':>9}")
     for kind in ["mix", *MIX]:
         table = draw(kind, n, rng).reshape(args.rows, args.cols + 1)
-        native = best_seconds(table, row_format, args.repeat)
+        scratch = None if args.fresh_buffer else bytearray()
+        native = best_seconds(table, row_format, args.repeat, scratch)
         writer._formatter = False                   # the recorder's fallback without a compiler
         try:
-            python = best_seconds(table, row_format, args.repeat)
+            python = best_seconds(table, row_format, args.repeat, None)
         finally:
             writer._formatter = None
         print(f"{kind:<10} {native / n * 1e9:>11.1f} {python / n * 1e9:>16.1f} "
