@@ -6,6 +6,7 @@ so it is an independent reference; every comparison is exact (byte-identical), n
 import math
 import sys
 from decimal import Decimal
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -119,3 +120,79 @@ def test_rows_of_every_kind_of_double(monkeypatch):
     native = writer.format_rows(times, rows, fmt)
     monkeypatch.setattr(writer, "_formatter", False)
     assert writer.format_rows(times, rows, fmt) == native
+
+
+def test_both_sides_of_every_power_of_ten():
+    """The decimal exponent comes from the binary one and a table of the smallest double >= 10^k,
+    k = -307 .. 17: the doubles on either side of each 10^k, found with exact rationals."""
+    values = []
+    for k in range(-307, 18):
+        power = Fraction(10) ** k
+        above = float(power)
+        if Fraction(above) < power:
+            above = math.nextafter(above, math.inf)
+        below = math.nextafter(above, 0.0)
+        assert Fraction(below) < power <= Fraction(above)
+        values += [below, above, math.nextafter(above, math.inf)]
+    assert_formatted_as_python([*values, *(-v for v in values)])
+
+
+def test_smallest_and_largest_mantissa_at_every_binary_exponent():
+    """2^E and (2^53 - 1) 2^(E-52) for every binary exponent of a normal double below 1e17:
+    the ends of the range of shifts each exact path assumes."""
+    values = []
+    for exponent in range(-1022, 57):
+        values += neighbours([math.ldexp(1.0, exponent), math.ldexp(2.0 ** 53 - 1, exponent - 52)])
+    values = [v for v in values if DBL_MIN <= v < 1e17]
+    assert_formatted_as_python([*values, *(-v for v in values)])
+
+
+def significant_digits_and_exponent(text: str) -> tuple[int, int]:
+    mantissa, _, exponent = f"{Decimal(text):e}".partition("e")
+    return len(mantissa.replace("-", "").replace(".", "").rstrip("0")), int(exponent)
+
+
+def test_every_digit_count_at_every_point_position():
+    """The point goes after a varying number of digits and the trailing zeros are dropped: short
+    decimals (1ddd...d, or one digit d) * 10^k whose nearest double "%.17g" writes short again
+    give every count of 1 to 17 digits at every exponent of the fixed-point layouts, -4 to 16,
+    and every count in the d.ddde-XX layout down to 1e-38. (Not every count at every exponent
+    there: no double is written as 1 digit times 10^-5, for instance.)"""
+    rng = np.random.default_rng(16)
+    values, seen = [], set()
+    for exponent in range(-38, 17):
+        for digits in range(1, 18):
+            for _ in range(20):
+                lead = str(rng.integers(1, 10)) if digits == 1 else "1"
+                tail = "".join(str(d) for d in rng.integers(0, 10, digits - 1))
+                if digits > 1 and tail[-1] == "0":
+                    tail = tail[:-1] + "7"
+                x = float(f"{lead}{tail}e{exponent - digits + 1}")
+                values += [x, -x]
+                seen.add(significant_digits_and_exponent("%.17g" % x))
+    fixed = {(d, x) for d in range(1, 18) for x in range(-4, 17)}
+    assert fixed <= seen, sorted(fixed - seen)[:10]
+    assert {d for d, x in seen if x < -4} == set(range(1, 18))
+    assert_formatted_as_python(values)
+
+
+def test_writes_stay_inside_the_documented_buffer():
+    """A number is written by stores of fixed sizes, some past its end: csv_rows still writes
+    nothing beyond nrows * (ncols + 1) * 25 bytes, with the longest numbers of each layout."""
+    import ctypes
+
+    longest = [-1.2345678901234567e-300, -1.2345678901234567e-30, -0.00012345678901234567,
+               -1234567890123456.8, -99999999999999984.0, -2.2250738585072014e-308,
+               -5e-324, -1.7976931348623157e308]
+    for value in longest:
+        rows = np.full((3, 4), value)
+        times = np.full(3, value)
+        size = rows.shape[0] * (rows.shape[1] + 1) * 25
+        guard = 64
+        buffer = ctypes.create_string_buffer(b"\xaa" * (size + guard), size + guard)
+        written = writer.native_formatter()[0](times.ctypes.data, rows.ctypes.data, 3, 4,
+                                               ctypes.addressof(buffer))
+        assert written <= size
+        assert buffer.raw[size:] == b"\xaa" * guard, value
+        expected = ("%.17g," * 4 + "%.17g\n") % ((value,) * 5)
+        assert buffer.raw[:written] == (expected * 3).encode()
