@@ -5,13 +5,13 @@
  * A normal |x| = m * 2^e (2^52 <= m < 2^53) has the decimal exponent X = floor(log10|x|),
  * found exactly from e and one comparison with a table of powers of ten. Its 17 digits are the
  * integer |x| * 10^q, q = 16 - X, rounded half to even, from the exact product
- * m * 5^q * 2^(q+e): with 5^q in 64 bits for 1e-11 <= |x| < 1e17 (q <= 27), in a few 64-bit
- * limbs for DBL_MIN <= |x| < 1e-11 (q up to 324). The digits become characters eight at a
- * time, one in each byte of a 64-bit word, and are laid out as %g does (fixed point for
- * -4 <= X < 17, else d.ddde-XX; trailing zeros dropped) by stores of fixed sizes: a number
- * writes at most 24 bytes from where it starts, some of them past its end, which the next
- * number or separator overwrites. +0 and -0 are written directly ("0", "-0"); subnormals,
- * |x| >= 1e17, inf and nan go through snprintf.
+ * m * 5^q * 2^(q+e): with 5^q in 64 bits for 1e-11 <= |x| < 1e17 (q <= 27), in 128 bits for
+ * 1e-38 <= |x| < 1e-11 (q <= 54), in a few 64-bit limbs for DBL_MIN <= |x| < 1e-38 (q up to
+ * 324). The digits become characters eight at a time, one in each byte of a 64-bit word, and
+ * are laid out as %g does (fixed point for -4 <= X < 17, else d.ddde-XX; trailing zeros
+ * dropped) by stores of fixed sizes: a number writes at most 24 bytes from where it starts,
+ * some of them past its end, which the next number or separator overwrites. +0 and -0 are
+ * written directly ("0", "-0"); subnormals, |x| >= 1e17, inf and nan go through snprintf.
  */
 #include <float.h>
 #include <math.h>
@@ -134,16 +134,16 @@ static int decimal_exponent(double ax, int E)
     return low + (ax >= POW10_CEIL[low + 1 - POW10_CEIL_FIRST]);
 }
 
-/* (hi 2^64 + lo) / 2^t rounded half to even, 0 < t < 64: adding half of 2^t to lo rounds half
- * up; a tie (the bits below the quotient exactly one half) then goes back down when it went to
- * odd. */
-static uint64_t shifted_rounded(uint64_t hi, uint64_t lo, int t)
+/* (hi 2^64 + lo + f) / 2^t rounded half to even, 0 < t < 64, for a fraction 0 <= f < 1 that
+ * is zero unless `inexact`: adding half of 2^t to lo rounds half up; a tie (the bits below the
+ * quotient exactly one half) then goes back down when it went to odd. */
+static uint64_t shifted_rounded(uint64_t hi, uint64_t lo, int inexact, int t)
 {
     uint64_t half = 1ULL << (t - 1);
     lo += half;
     hi += lo < half;
     uint64_t d = hi << (64 - t) | lo >> t;
-    uint64_t tie = (lo << (64 - t)) == 0;
+    uint64_t tie = (lo << (64 - t)) == 0 && !inexact;
     return d - (tie & d);
 }
 
@@ -156,13 +156,30 @@ static uint64_t scaled(uint64_t m, int e, int q)
 {
     int z = __builtin_clzll(P5[q]);
     u128 p = (u128)m * (P5[q] << z);
-    return shifted_rounded((uint64_t)(p >> 64), (uint64_t)p, z - q - e);
+    return shifted_rounded((uint64_t)(p >> 64), (uint64_t)p, 0, z - q - e);
+}
+
+/* The same for 27 < q <= 54 (1e-38 <= |x| < 1e-11): 5^q = 5^27 5^(q-27) < 2^126 in 128 bits,
+ * shifted left by z (2 <= z <= 62 bits) to its top bit at bit 127; the product with m lies in
+ * [2^179, 2^181), three limbs, and the value is the product / 2^s, 122 < s = z - q - e < 128:
+ * the top two limbs / 2^(s-64), the lowest limb below the point. */
+static uint64_t scaled_128(uint64_t m, int e, int q)
+{
+    u128 f = (u128)P5[27] * P5[q - 27];
+    uint64_t fh = (uint64_t)(f >> 64), fl = (uint64_t)f;
+    int z = __builtin_clzll(fh);
+    fh = fh << z | fl >> (64 - z);
+    fl <<= z;
+    u128 low = (u128)m * fl, high = (u128)m * fh;
+    u128 middle = (low >> 64) + (uint64_t)high;
+    uint64_t top = (uint64_t)(high >> 64) + (uint64_t)(middle >> 64);
+    return shifted_rounded(top, (uint64_t)middle, (uint64_t)low != 0, z - q - e - 64);
 }
 
 /* m * 5^324 < 2^53 * 2^753: 13 limbs of 64 bits */
 #define WIDE_LIMBS 13
 
-/* The same for the tiny numbers, 27 < q <= 324 (DBL_MIN <= |x| < 1e-11): the product
+/* The same for the tiniest numbers, 54 < q <= 324 (DBL_MIN <= |x| < 1e-38): the product
  * m * 5^q in little-endian 64-bit limbs, then shifted right by s = -(q + e) bits; the quotient
  * is below 10^17 < 2^64. Not inlined: the limbs would cost every number a larger frame. */
 __attribute__((noinline)) static uint64_t scaled_wide(uint64_t m, int e, int q)
@@ -285,7 +302,8 @@ __attribute__((noinline)) static int format_normal(double x, double ax, char *ou
     int e = biased - 1075;                           /* ax = m * 2^e */
     int X = decimal_exponent(ax, biased - 1023);
     int q = 16 - X;
-    uint64_t d = q <= 27 ? scaled(m, e, q) : scaled_wide(m, e, q);
+    uint64_t d = q <= 27 ? scaled(m, e, q)
+                 : q <= 54 ? scaled_128(m, e, q) : scaled_wide(m, e, q);
     if (d == P10_17) { d = P10_16; X += 1; }         /* rounding carried into a new digit */
 
     /* the digits D[0..16]: D[0..7] in the bytes of c0, D[8..15] in c1, D[16] in c2 */

@@ -147,6 +147,14 @@ def test_smallest_and_largest_mantissa_at_every_binary_exponent():
     assert_formatted_as_python([*values, *(-v for v in values)])
 
 
+def test_the_128_bit_path_and_its_edges():
+    """1e-38 <= |x| < 1e-11 multiplies by 5^q in 128 bits; below, in limbs."""
+    rng = np.random.default_rng(15)
+    values = 10.0 ** rng.uniform(-40, -10, 100_000) * rng.choice([-1.0, 1.0], 100_000)
+    edges = neighbours([1e-38, 1e-39, 1e-11], steps=3)
+    assert_formatted_as_python([*values, *edges, *(-v for v in edges)])
+
+
 def significant_digits_and_exponent(text: str) -> tuple[int, int]:
     mantissa, _, exponent = f"{Decimal(text):e}".partition("e")
     return len(mantissa.replace("-", "").replace(".", "").rstrip("0")), int(exponent)
