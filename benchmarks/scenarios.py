@@ -1,6 +1,7 @@
 """The master on the real scenarios: the native executor against the Python loop, same run.
 
     python benchmarks/scenarios.py [--repeat 2] [--converters 50] [--stop 1.2] [--only NAME ...]
+                                   [--cosim-runs 5]
 
 Cases: the paper's Case A (`scenarios/case_a_ffc.toml`), Case B (`scenarios/case_b_ffc.toml`)
 and a plant of `--converters` 2 MW converters, one per node on a chain of 35 kV nodes (built
@@ -18,10 +19,21 @@ Figures per case and executor, best of `--repeat` (wall time, as `cosim run` rep
   FMU share   of loop_s, the wall time inside the FMUs' functions (doStep, get, set), from one
               more native run with the executor's timers on (they add ~50 ns per FMU call)
 Both executors must give the same rows (checked here on the last run of each).
+
+Then `cosim run` itself, each run a fresh process as a user starts it (`python -m harness.cli run
+SCENARIO --quiet`, native executor, CSV and Parquet, figures included), `--cosim-runs` times on
+every CPU this process may use and as many times pinned to one CPU (the first of them): the
+`run_s` its summary.json reports (instantiation, initialization, stepping, results on disk),
+minimum and median. Library imports that start before the run (pyarrow's, on a thread while the
+scenario compiles) count in `compile_s`, not here; the table gives `total_s` too.
 """
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -78,12 +90,27 @@ def run_once(system, folder: Path, profile: bool = False) -> tuple:
     return t2 - t0, t2 - t1, round((o.stop - o.start) / o.step), recorder.path, fmu_s, c2 - c0
 
 
+def cosim_runs(scenario: Path, runs: int, folder: Path, cpu: int | None) -> list[dict]:
+    """The timings of `runs` fresh `cosim run` processes (pinned to `cpu` unless None)."""
+    pin = (lambda: os.sched_setaffinity(0, {cpu})) if cpu is not None else None
+    out = []
+    for k in range(runs):
+        target = folder / f"cosim_{scenario.stem}_{cpu}_{k}"
+        subprocess.run([sys.executable, "-m", "harness.cli", "run", str(scenario), "--out",
+                        str(target), "--quiet"], check=True, cwd=ROOT, preexec_fn=pin,
+                       env=dict(os.environ, PYTHONPATH=str(ROOT)))
+        out.append(json.loads((target / "summary.json").read_text())["timings"])
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeat", type=int, default=2)
     parser.add_argument("--converters", type=int, default=50)
     parser.add_argument("--stop", type=float, default=1.2)
     parser.add_argument("--only", nargs="*", default=None, help="case names (A, B, plant)")
+    parser.add_argument("--cosim-runs", type=int, default=5,
+                        help="fresh `cosim run` processes per case and CPU setting (0: none)")
     args = parser.parse_args(argv)
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -133,6 +160,28 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name:6} {n_fmus:>4} {engine:7} {run_s:8.3f} {cpu_s:8.3f} {run_s / sim_s:10.3f} "
                   f"{loop_s:8.3f} {per:12.3f} {speed:8.1f}x {str(same):>9} "
                   + (f"{result['fmu share']:9.0%}" if engine == "native" else ""))
+
+    if args.cosim_runs > 0:
+        cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+        settings = [(f"CPUs {cpus}" if cpus else "all CPUs", None)]
+        if len(cpus) > 1:
+            settings.append((f"CPU {cpus[0]} only", cpus[0]))
+        print(f"\n`cosim run` in a fresh process, {args.cosim_runs} runs each "
+              "(seconds from summary.json: run_s min / median, compile_s and total_s median)")
+        head = f"{'case':6} {'where':22} {'run_s min':>10} {'run_s med':>10} {'compile_s':>10} {'total_s':>8}"
+        print(head)
+        print("-" * len(head))
+        with tempfile.TemporaryDirectory() as tmp:
+            for name, path in (("A", ROOT / "scenarios" / "case_a_ffc.toml"),
+                               ("B", ROOT / "scenarios" / "case_b_ffc.toml")):
+                if args.only and name not in args.only:
+                    continue
+                for label, cpu in settings:
+                    t = cosim_runs(path, args.cosim_runs, Path(tmp), cpu)
+                    run = [x["run_s"] for x in t]
+                    print(f"{name:6} {label:22} {min(run):10.3f} {statistics.median(run):10.3f} "
+                          f"{statistics.median(x['compile_s'] for x in t):10.3f} "
+                          f"{statistics.median(x['total_s'] for x in t):8.3f}", flush=True)
     return 0 if all(same for *_, same in rows) else 1
 
 
