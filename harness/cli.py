@@ -16,6 +16,7 @@ COMMANDS = {
     "check": ("harness.app.check", "Check whether an FMU fits a GridSync role"),
     "ssp": ("harness.app.ssp", "Export a scenario as an SSP 1.0 archive (cosim run takes .ssp too)"),
     "report": ("harness.app.report", "Write a Markdown report from result folders"),
+    "compare": ("harness.app.compare", "Errors of co-simulation runs against the monolithic reference"),
     "baseline": ("harness.baseline", "Update or compare the golden baselines of the scenarios"),
 }
 

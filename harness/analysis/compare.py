@@ -1,17 +1,22 @@
-"""Co-simulation against the monolithic reference: trajectory errors on a common time grid."""
+"""Co-simulation against the monolithic reference: trajectory errors on a common time grid.
+
+A results folder names its scenario file; turning that into a power system is the front end's
+work, so the functions here take it as `power_of(path) -> PowerSystem` (the application layer
+passes `harness.scenario.powersystem.power_system_of`; `cosim compare` is `harness.app.compare`).
+"""
 from __future__ import annotations
 
 import json
 import math
-import sys
 from dataclasses import fields
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 import pandas as pd
 
 from harness.errors import UserError
+from harness.powersystem import PowerSystem
 from harness.results.summary import SUMMARY, read_summary
 from harness.results.writer import CSV
 
@@ -21,6 +26,10 @@ ANGLES = ("delta",)
 
 class CompareError(UserError):
     """Two result tables cannot be compared."""
+
+
+#: a scenario file's power system
+PowerOf = Callable[[Path], PowerSystem]
 
 
 #: s, times closer than this are the same instant
@@ -92,21 +101,19 @@ def _summary(folder: Path) -> dict:
     return s
 
 
-def reference_for(folder: Path, scenario: Path | None = None, output_interval: float | None = None,
-                  hold: float | None = None):
-    """The monolithic reference of a run: the scenario's power system with the converter
-    parameters the run's FMUs were given (`summary.json` instances), over the run's time span
-    (`hold`: emulate a co-simulation with that step instead, see `ReferenceModel.run`).
-    Returns (reference DataFrame, converter names)."""
+def reference_for(folder: Path, power_of: PowerOf, scenario: Path | None = None,
+                  output_interval: float | None = None, hold: float | None = None):
+    """The monolithic reference of a run: the scenario's power system (`power_of(scenario)`)
+    with the converter parameters the run's FMUs were given (`summary.json` instances), over the
+    run's time span (`hold`: emulate a co-simulation with that step instead, see
+    `ReferenceModel.run`). Returns (reference DataFrame, converter names)."""
     from harness.analysis.reference import VSCParameters, simulate
-    from harness.scenario.load import load
-    from harness.scenario.powersystem import power_system
 
     s = _summary(Path(folder))
     scenario = Path(scenario or s.get("scenario") or "")
     if not scenario.is_file():
         raise CompareError(f"{folder}: scenario {str(scenario)!r} not found; pass it explicitly")
-    power, _ = power_system(load(scenario).model)
+    power = power_of(scenario)
     known = {f.name for f in fields(VSCParameters)}
     names = [c.name for c in power.converters]
     instances = s.get("instances") or {}
@@ -119,7 +126,7 @@ def reference_for(folder: Path, scenario: Path | None = None, output_interval: f
     return ref, names
 
 
-def error_table(folders: Sequence[Path], scenario: Path | None = None,
+def error_table(folders: Sequence[Path], power_of: PowerOf, scenario: Path | None = None,
                 variables: Sequence[str] = ("f_pll", "delta")) -> pd.DataFrame:
     """Errors of each run against its reference, one row per (step, variable), with the observed
     order between successive steps (runs sorted by decreasing communication step)."""
@@ -132,7 +139,7 @@ def error_table(folders: Sequence[Path], scenario: Path | None = None,
                           "instances": s.get("instances"), "stop": (s.get("options") or {}).get("stop")},
                          sort_keys=True, default=str)
         if key not in cache:
-            cache[key] = reference_for(folder, scenario)
+            cache[key] = reference_for(folder, power_of, scenario)
         ref, names = cache[key]
         run = pd.read_csv(folder / CSV)
         err = trajectory_errors(run, ref, names, variables)
@@ -145,33 +152,3 @@ def error_table(folders: Sequence[Path], scenario: Path | None = None,
         orders += [math.nan] + convergence_orders(g["max_abs"].tolist(), g["step_us"].tolist())
     table["order"] = orders
     return table.reset_index(drop=True)
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    import argparse
-    parser = argparse.ArgumentParser(
-        prog="python -m harness.analysis.compare",
-        description="Errors of co-simulation runs against the monolithic reference")
-    parser.add_argument("results", nargs="+", type=Path, help="result folders of `cosim run`")
-    parser.add_argument("--scenario", type=Path, help="scenario file (default: from summary.json)")
-    parser.add_argument("--variables", default="f_pll,delta")
-    args = parser.parse_args(argv)
-    try:
-        table = error_table(args.results, args.scenario, args.variables.split(","))
-    except UserError as exc:
-        print(f"compare: error: {exc}", file=sys.stderr)
-        return 2
-    print(table.to_markdown(index=False, floatfmt=".4g") if _has_tabulate() else table.to_string(index=False))
-    return 0
-
-
-def _has_tabulate() -> bool:
-    try:
-        import tabulate  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -12,9 +12,14 @@ import math
 import os
 from pathlib import Path
 
+from typing import TYPE_CHECKING
+
 from harness.errors import UserError
 from harness.results.summary import SUMMARY, read_summary
 from harness.results.writer import CSV
+
+if TYPE_CHECKING:
+    from harness.analysis.compare import PowerOf
 
 
 #: the paper's Table II as printed: label, true value, estimated value (p.u., magnitudes),
@@ -50,19 +55,17 @@ def _fmt(x, spec: str = ".4f", none: str = "-") -> str:
     return format(x, spec)
 
 
-def _recompute_verdicts(folder: Path, summary: dict) -> tuple[dict, str | None]:
-    """Verdicts from results.csv and the scenario when the summary has none."""
+def _recompute_verdicts(folder: Path, summary: dict,
+                        power_of: PowerOf | None) -> tuple[dict, str | None]:
+    """Verdicts from results.csv and the scenario's power system when the summary has none."""
     scenario = summary.get("scenario")
-    if not scenario or not (folder / CSV).exists():
+    if not scenario or not (folder / CSV).exists() or power_of is None:
         return {}, "no verdicts in the summary and no scenario/results to recompute them"
     try:
         import pandas as pd
 
         from harness.analysis.verdicts import assess
-        from harness.scenario.load import load
-        from harness.scenario.powersystem import power_system
-        loaded = load(scenario)
-        power, _ = power_system(loaded.model)
+        power = power_of(Path(scenario))
         df = pd.read_csv(folder / CSV)
         return assess(df, power, [c.name for c in power.converters],
                       step=(summary.get("options") or {}).get("step")), None
@@ -158,7 +161,10 @@ def _options_line(summary: dict) -> str:
     return ", ".join(bits)
 
 
-def run_section(folder: Path, report_dir: Path, level: int = 2, title: str | None = None) -> list[str]:
+def run_section(folder: Path, report_dir: Path, level: int = 2, title: str | None = None,
+                power_of: PowerOf | None = None) -> list[str]:
+    """The section of a run or sweep folder; `power_of(scenario) -> PowerSystem` lets it
+    recompute verdicts a summary lacks (without it, it says they are missing)."""
     summary = read_summary(folder)
     if not summary and not (folder / CSV).exists():
         raise ReportError(f"{folder}: not a results folder (expected {SUMMARY} and {CSV}, "
@@ -182,12 +188,12 @@ def run_section(folder: Path, report_dir: Path, level: int = 2, title: str | Non
     if summary.get("status") == "failed":
         lines += [f"The run failed: {summary.get('error', 'no message')}", ""]
     if "cases" in summary:
-        lines += _sweep_body(folder, summary, report_dir, level)
+        lines += _sweep_body(folder, summary, report_dir, level, power_of)
         return lines
     verdicts = summary.get("verdicts")
     note = None
     if not verdicts and summary.get("status") != "failed":
-        verdicts, note = _recompute_verdicts(folder, summary)
+        verdicts, note = _recompute_verdicts(folder, summary, power_of)
     plant = summary.get("plant")
     if plant and plant.get("converters", 0) > 2:
         from harness.analysis.plant import describe_plant
@@ -211,7 +217,8 @@ def run_section(folder: Path, report_dir: Path, level: int = 2, title: str | Non
     return lines
 
 
-def _sweep_body(folder: Path, summary: dict, report_dir: Path, level: int) -> list[str]:
+def _sweep_body(folder: Path, summary: dict, report_dir: Path, level: int,
+                power_of: PowerOf | None) -> list[str]:
     h = "#" * level
     lines: list[str] = []
     sweep = summary.get("sweep") or {}
@@ -231,18 +238,19 @@ def _sweep_body(folder: Path, summary: dict, report_dir: Path, level: int) -> li
     for case in summary["cases"]:
         sub = folder / case["folder"]
         if sub.is_dir():
-            lines += run_section(sub, report_dir, level + 1, title=str(case.get("label")))
+            lines += run_section(sub, report_dir, level + 1, title=str(case.get("label")),
+                                 power_of=power_of)
     return lines
 
 
-def reference_section(folders: list[Path]) -> list[str]:
+def reference_section(folders: list[Path], power_of: PowerOf) -> list[str]:
     """Errors of the runs against the monolithic reference, by communication step."""
     from harness.analysis.compare import error_table
 
     runs = [f for f in folders if (f / CSV).exists()]
     if not runs:
         return []
-    table = error_table(runs)
+    table = error_table(runs, power_of)
     lines = ["## Co-simulation against the monolithic reference", "",
              "Max and RMS |run - reference| over the run (angles wrapped); order: observed "
              "convergence order between successive steps.", "",

@@ -9,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from harness.analysis.report import ReportError, reference_section, run_section
+from harness.scenario.powersystem import power_system_of
 
 
 def _is_campaign(folder: Path) -> bool:
@@ -26,9 +27,9 @@ def build_report(folders: list[Path], report_path: Path, reference: bool = False
             from harness.campaign.report import campaign_section
             lines += campaign_section(folder, report_dir)
             continue
-        lines += run_section(folder, report_dir)
+        lines += run_section(folder, report_dir, power_of=power_system_of)
     if reference:
-        lines += reference_section(folders)
+        lines += reference_section(folders, power_system_of)
     return "\n".join(lines).rstrip() + "\n"
 
 

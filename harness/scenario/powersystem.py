@@ -76,6 +76,13 @@ def _transformer_pu(conv: Converter, s_base: float) -> complex:
 # ---------------------------------------------------------------------------------------------
 # PowerSystem
 
+def power_system_of(path: str | Path) -> PowerSystem:
+    """The power system of the scenario file at `path` (what the analysis needs to judge or
+    re-simulate a results folder; the application layer hands it this function)."""
+    from harness.scenario.load import load
+    return power_system(load(path).model)[0]
+
+
 def power_system(sc: Scenario) -> tuple[PowerSystem, list[Converter]]:
     """The scenario's power system on the system base, and the scenario converter of each
     power-system converter (the `[[converters]]` in order, then those of the `[[feeders]]`)."""

@@ -11,6 +11,7 @@ import pytest
 from harness.powersystem import operating as network
 from harness.analysis import compare, verdicts
 from harness.cli import main
+from harness.scenario.powersystem import power_system_of
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = ROOT / "scenarios"
@@ -143,14 +144,16 @@ def case_b_held_steps(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def case_b_errors(case_b_steps):
-    table = compare.error_table(list(case_b_steps.values()), SCENARIOS / "case_b_srf.toml")
+    table = compare.error_table(list(case_b_steps.values()), power_system_of,
+                                SCENARIOS / "case_b_srf.toml")
     print("\n" + table.to_string(index=False))
     return table
 
 
 @pytest.fixture(scope="module")
 def case_b_held_errors(case_b_held_steps):
-    table = compare.error_table(list(case_b_held_steps.values()), SCENARIOS / "case_b_srf.toml")
+    table = compare.error_table(list(case_b_held_steps.values()), power_system_of,
+                                SCENARIOS / "case_b_srf.toml")
     print("\n" + table.to_string(index=False))
     return table
 
@@ -161,7 +164,8 @@ def test_cosimulation_is_exactly_the_held_input_scheme(case_b_held_steps):
     # build), while a master or FMU defect (a delay, a wrong order, a missed event) shows as
     # 1e-3 rad or more: 1e-5 rad and 1e-3 Hz separate the two
     folder = case_b_held_steps[200]
-    emu, names = compare.reference_for(folder, SCENARIOS / "case_b_srf.toml", hold=200e-6)
+    emu, names = compare.reference_for(folder, power_system_of, SCENARIOS / "case_b_srf.toml",
+                                       hold=200e-6)
     err = compare.trajectory_errors(pd.read_csv(folder / "results.csv"), emu, names)
     print("\n" + err.to_string())
     for name in names:
@@ -210,3 +214,21 @@ def test_report_tabulates_the_errors_against_the_reference(case_b_steps, case_b_
     assert "## Co-simulation against the monolithic reference" in text
     for _, r in case_b_errors.iterrows():
         assert f"| {r['step_us']:g} | {r['variable']} | {r['max_abs']:.4g} |" in text
+
+
+def test_cosim_compare_prints_the_error_table(case_b_steps, case_b_errors, capsys, tmp_path):
+    """`cosim compare` (the application layer) gives the table the analysis computes; a folder
+    that is no run is refused with exit 2 and its name."""
+    folders = [str(case_b_steps[h]) for h in STEPS_US]
+    assert main(["compare", *folders]) == 0
+    printed = {}
+    for line in capsys.readouterr().out.splitlines():
+        cells = line.replace("|", " ").split()
+        if len(cells) >= 3 and "." in cells[1] and cells[1].split(".")[-1] in ("f_pll", "delta"):
+            printed[(float(cells[0]), cells[1])] = float(cells[2])
+    expected = {(float(r["step_us"]), r["variable"]): r["max_abs"] for _, r in case_b_errors.iterrows()}
+    assert printed.keys() == expected.keys()
+    for key, value in expected.items():          # printed to 4 significant digits at least
+        assert printed[key] == pytest.approx(value, rel=1e-3)
+    assert main(["compare", str(tmp_path)]) == 2
+    assert f"{tmp_path}: no summary.json" in capsys.readouterr().err
