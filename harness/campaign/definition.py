@@ -5,7 +5,9 @@ Cases are the Cartesian product of the grid axes (first axis slowest), each comb
 random sample (`grid x samples`). Sample i draws every random parameter once, from a generator
 seeded per parameter, so the same seed gives the same cases whatever the grid. A case's identity
 is a hash of its resolved scenario (the validated scenario after the overrides, without the
-campaign), so `--resume` finds a finished case again even when the axes are reordered.
+campaign) and of the contents of the FMUs it loads (`harness.scenario.fingerprint`), so
+`--resume` finds a finished case again even when the axes are reordered, and runs it again when
+an FMU changed under the same name.
 """
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from harness.scenario.fingerprint import fmu_fingerprint
 from harness.scenario.load import LoadedScenario, ScenarioError, apply_overrides, validate, where
 from harness.scenario.schema import Campaign, CampaignRandom
 
@@ -40,9 +43,10 @@ class Case:
         return ", ".join(f"{k} = {self.labels.get(k, v)}" for k, v in self.values.items())
 
 
-def case_id(raw_model: dict) -> str:
+def case_id(raw_model: dict, fmus: str = "") -> str:
+    """The id of a resolved scenario (`raw_model`) run with FMUs of fingerprint `fmus`."""
     text = json.dumps(raw_model, sort_keys=True, separators=(",", ":"), default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:ID_DIGITS]
+    return hashlib.sha256((text + "\0" + fmus).encode()).hexdigest()[:ID_DIGITS]
 
 
 def scenario_case(loaded: LoadedScenario, values: dict[str, Any], index: int = 0,
@@ -59,8 +63,8 @@ def scenario_case(loaded: LoadedScenario, values: dict[str, Any], index: int = 0
         shown = ", ".join(f"{k} = {v!r}" for k, v in values.items())
         raise ScenarioError(f"{context or 'campaign case'} ({shown}): {exc}") from None
     resolved = LoadedScenario(loaded.path, loaded.text, raw, model)
-    identity = case_id(model.model_dump(mode="json", by_alias=True,
-                                        exclude={"campaign", "sweep"}))
+    identity = case_id(model.model_dump(mode="json", by_alias=True, exclude={"campaign", "sweep"}),
+                       fmu_fingerprint(resolved))
     return Case(identity, index, dict(values), resolved, dict(labels or {}), sample)
 
 

@@ -164,3 +164,39 @@ def test_sweep_and_campaign_exclude_each_other(tmp_path, capsys):
     text = CASE_A + CAMPAIGN + '\n[sweep]\nparameter = "converters.vsc1.kp"\nvalues = [1.0]\n'
     assert main(["run", str(write(tmp_path, text)), "--out", str(tmp_path / "o")]) == 2
     assert "give [sweep] or [campaign], not both" in capsys.readouterr().err
+
+
+def test_case_identity_covers_the_fmus_contents(tmp_path, monkeypatch):
+    """An FMU replaced under the same name gives the cases new ids (so `--resume` runs them
+    again); the same bytes give the same ids; a named vendor FMU counts as well."""
+    import shutil
+
+    from harness.scenario import fingerprint
+    from harness.scenario import reference as ref
+
+    fmus = tmp_path / "fmus"
+    shutil.copytree(ref.fmu_folder(), fmus)
+    monkeypatch.setenv("GRIDSYNC_FMUS", str(fmus))
+    text = CASE_A + """
+[campaign]
+[[campaign.grid]]
+parameter = "grid.fault.residual"
+values = [0.05, 0.1]
+"""
+    path = write(tmp_path, text, "c.toml")
+    first = [c.id for c in expand(load(path))]
+    fingerprint._installation.cache_clear()
+    assert [c.id for c in expand(load(path))] == first          # same bytes, same ids
+    vsc = fmus / "VSC.fmu"
+    vsc.write_bytes(vsc.read_bytes() + b"\0")                   # another build, same name
+    fingerprint._installation.cache_clear()
+    changed = [c.id for c in expand(load(path))]
+    assert not set(changed) & set(first)
+
+    vendor = tmp_path / "vendor.fmu"                           # a converter naming its FMU
+    shutil.copy(ref.fmu_folder() / "VSC.fmu", vendor)
+    named = write(tmp_path, text.replace('name = "vsc1"\n', 'name = "vsc1"\nfmu = "vendor.fmu"\n', 1),
+                  "named.toml")
+    before = [c.id for c in expand(load(named))]
+    vendor.write_bytes(vendor.read_bytes() + b"\0")
+    assert not set(c.id for c in expand(load(named))) & set(before)
