@@ -1259,9 +1259,14 @@ static fmi2Status gs_do_step(gs_model *m, double currentCommunicationPoint, doub
     } else if (!gs_update(m)) return gs_enter_error(m);
     h->time = t;
     max_step = m->r[in->max_step_vr];
-    n_sub = (long)ceil(hc / max_step * (1.0 - 1e-12));
-    if (n_sub < 1) n_sub = 1;
-    dt = hc / (double)n_sub;
+    if (hc <= max_step) {        /* what the lines below give then, without their two divisions */
+        n_sub = 1;
+        dt = hc;
+    } else {
+        n_sub = (long)ceil(hc / max_step * (1.0 - 1e-12));
+        if (n_sub < 1) n_sub = 1;
+        dt = hc / (double)n_sub;
+    }
     eps = gs_time_eps(t_end, dt);
     gs_log_all(m, "fmi2DoStep(%.16g, %.16g): %ld RK4 substep(s) of %.16g s", t, hc, n_sub, dt);
     for (k = 1; k <= n_sub; k++) {
