@@ -91,6 +91,9 @@ class CsvSink:
         self._file = open(path, "ab")
         self._format = row_format
         self._scratch = bytearray()      # the formatted lines of a chunk, reused
+        self.rows = 0                    # on disk, and the last of them
+        self.last_time: float | None = None
+        self.last_row: np.ndarray | None = None
 
     def write(self, times: np.ndarray, rows: np.ndarray) -> None:
         lines = format_rows(times, rows, self._format, self._scratch)
@@ -100,6 +103,8 @@ class CsvSink:
             if isinstance(lines, memoryview):
                 lines.release()          # so that the next chunk may grow the buffer
         self._file.flush()
+        self.rows += len(times)
+        self.last_time, self.last_row = float(times[-1]), rows[-1]
 
     def close(self) -> None:
         self._file.close()
@@ -182,6 +187,7 @@ class CsvRecorder:
         self.last_row: np.ndarray | None = None
         self._parquet = parquet
         self._writer: BackgroundWriter | None = None
+        self._csv: CsvSink | None = None
         self._parquet_target: Path | None = None
         self._times = np.zeros(0)
         self._buffer = np.zeros((0, 0))
@@ -194,7 +200,8 @@ class CsvRecorder:
         with open(self.path, "wb") as f:
             f.write((",".join(["time", *self.names]) + "\n").encode())
         # repr-exact floats: 17 significant digits round-trip a double
-        sinks: list = [CsvSink(self.path, ",".join(["%.17g"] * (len(self.names) + 1)) + "\n")]
+        self._csv = CsvSink(self.path, ",".join(["%.17g"] * (len(self.names) + 1)) + "\n")
+        sinks: list = [self._csv]
         self.parquet_path = self._parquet_target = None
         if self._parquet and _pyarrow_installed():
             self._parquet_target = self.path.with_name(PARQUET)
@@ -244,14 +251,21 @@ class CsvRecorder:
             self._writer.wait()
 
     def close(self) -> None:
-        """Every row on disk, the files closed; raises the writer's error (OSError)."""
+        """Every row on disk, the files closed; raises the writer's error (OSError). From here
+        `rows`, `last_time` and `final_values` are those of results.csv: after a writer's error,
+        the rows before it (until then they count the rows handed to the writer)."""
         if self._writer is None:
             return
         try:
             self.flush()
         finally:
             writer, self._writer = self._writer, None
-            writer.close()
+            try:
+                writer.close()
+            finally:
+                csv = self._csv
+                self.rows, self.last_time, self.last_row = csv.rows, csv.last_time, csv.last_row
+                self._pending = 0
         self.parquet_path = self._parquet_target
 
     @property

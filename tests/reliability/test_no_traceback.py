@@ -207,3 +207,33 @@ def test_other_commands_with_an_unwritable_output(tmp_path, capsys, command):
     assert status == 2 and "Traceback" not in err
     assert err.startswith(f"cosim {command}: error: ") and str(blocker) in err
     assert blocker.read_text() == "not a folder"
+
+
+def test_a_full_disk_mid_run_stops_with_the_file_named(tmp_path, capsys, monkeypatch):
+    """The writer thread's error (here ENOSPC at the third chunk) ends the run with exit 2, the
+    file and the reason named, no traceback; the chunks before it stay in results.csv and the
+    summary says the run failed."""
+    from harness.results import writer
+
+    real_write = writer.CsvSink.write
+    written = []
+
+    def filling(self, times, rows):
+        if len(written) == 2:
+            raise OSError(28, "No space left on device")
+        real_write(self, times, rows)
+        written.append(len(times))
+
+    monkeypatch.setattr(writer.CsvSink, "write", filling)
+    out = tmp_path / "run"
+    assert main(["run", str(CASE_A), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    assert f"{out / 'results.csv'}: could not be written: No space left on device" in err
+    assert f"; the {sum(written)} rows up to t = " in err         # what is on disk, not more
+    rows = pd.read_csv(out / "results.csv")
+    assert len(rows) == sum(written) and len(rows) > 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed" and "No space left on device" in summary["error"]
+    assert summary["rows"] == len(rows)
+    assert summary["final_values"]["vsc1.f_pll"] == rows["vsc1.f_pll"].iloc[-1]
