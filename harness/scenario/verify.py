@@ -9,15 +9,11 @@ from __future__ import annotations
 import dataclasses
 import fnmatch
 import re
-import zipfile
-from xml.etree import ElementTree
 from pathlib import Path
 from types import SimpleNamespace
 
-from fmpy.model_description import read_model_description
-
 from harness.errors import UserError
-from harness.fmu.archive import check_fmu, damaged_member
+from harness.fmu.archive import check_fmu
 from harness.master.system import Component, PortMap
 from harness.scenario import reference as ref
 from harness.scenario.load import LoadedScenario, ScenarioError, _suggest, where
@@ -31,59 +27,8 @@ PU_UNITS = {"p.u.", "pu", "1", ""}
 
 def read_fmu(path: Path):
     """The model description of a usable co-simulation FMU: FMI 2.0 with a linux64 binary, or
-    FMI 3.0 with an x86_64-linux one."""
-    if not path.is_file():
-        raise UserError(f"FMU not found: {path}")
-    try:
-        with open(path, "rb"):
-            pass
-    except OSError as exc:
-        raise UserError(f"{path}: cannot read the FMU: {exc.strerror or exc}") from None
-    if not zipfile.is_zipfile(path):
-        raise UserError(f"{path}: not an FMU (not a zip archive: corrupt, truncated or another "
-                        "kind of file)")
-    version = fmi_version(path)
-    if version == "3.0":
-        return check_fmu(path)          # FMI 3.0 co-simulation, checked by harness.fmu.fmi3
-    if version != "2.0":
-        raise UserError(f"{path}: FMI {version}; GridSync runs FMI 2.0 and FMI 3.0 co-simulation "
-                        "FMUs")
-    try:
-        md = read_model_description(str(path), validate=False)
-    except Exception as exc:     # fmpy raises plain exceptions on a broken modelDescription.xml
-        raise UserError(f"{path}: cannot read modelDescription.xml: {exc}") from None
-    if md.fmiVersion != "2.0":
-        raise UserError(f"{path}: FMI {md.fmiVersion}; GridSync runs FMI 2.0 co-simulation FMUs")
-    if md.coSimulation is None:
-        raise UserError(f"{path}: a model-exchange-only FMU (no <CoSimulation>); GridSync needs "
-                        "FMI 2.0 co-simulation")
-    binary = f"binaries/linux64/{md.coSimulation.modelIdentifier}.so"
-    with zipfile.ZipFile(path) as zf:
-        if binary not in zf.namelist():
-            libraries = [n for n in zf.namelist() if n.startswith("binaries/linux64/")
-                         and n.endswith(".so")]
-            hint = (f"; binaries/linux64/ holds {', '.join(n.rsplit('/', 1)[1] for n in libraries)}"
-                    f": the modelIdentifier {md.coSimulation.modelIdentifier!r} must name the "
-                    "binary") if libraries else ""
-            raise UserError(f"{path}: no linux64 binary ({binary} missing{hint})")
-    damaged = damaged_member(path)
-    if damaged is not None:
-        raise UserError(f"{path}: corrupt FMU archive: {damaged} "
-                        "(a damaged or incomplete copy; copy or export the FMU again)")
-    return md
-
-
-def fmi_version(path: Path) -> str:
-    """The fmiVersion attribute, read before a full parse (fmpy fails on some FMI 1.0 files)."""
-    try:
-        with zipfile.ZipFile(path) as zf, zf.open("modelDescription.xml") as f:
-            for _, element in ElementTree.iterparse(f, events=("start",)):
-                return element.get("fmiVersion", "unknown")
-    except KeyError:
-        raise UserError(f"{path}: not an FMU (no modelDescription.xml)") from None
-    except ElementTree.ParseError as exc:
-        raise UserError(f"{path}: modelDescription.xml is not XML: {exc}") from None
-    return "unknown"
+    FMI 3.0 with an x86_64-linux one (the master's own check, `harness.fmu.check_fmu`)."""
+    return check_fmu(Path(path))
 
 
 def unit_of(var) -> str | None:

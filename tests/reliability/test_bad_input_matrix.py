@@ -341,13 +341,13 @@ FMU_VARIANTS = {
         "no linux64 binary"),
     "wrong-model-identifier": (lambda s, d: rewrite(s, d, md=lambda t: t.replace(
         f'modelIdentifier="{_identifier(t)}"', 'modelIdentifier="Other"')),
-        "modelIdentifier 'Other' must name the binary"),
+        "modelIdentifier 'Other' (binaries/linux64/Other.so missing"),
     "model-exchange-only": (lambda s, d: rewrite(s, d, md=lambda t: re.sub(
         r"<CoSimulation\b", "<ModelExchange", t).replace("</CoSimulation>", "</ModelExchange>")),
-        "model-exchange-only"),
+        "model-exchange only FMU (no <CoSimulation> element)"),
     "fmi-1.0": (lambda s, d: rewrite(s, d, md=lambda t: t.replace('fmiVersion="2.0"',
                                                                    'fmiVersion="1.0"')),
-                "FMI 1.0; GridSync runs FMI 2.0 and FMI 3.0"),
+                "FMI version 1.0; the master runs FMI 2.0 and FMI 3.0"),
     # an FMI 2.0 description relabelled 3.0 (FMI 3.0 FMUs themselves are accepted)
     "fmi-3.0": (lambda s, d: rewrite(s, d, md=lambda t: t.replace('fmiVersion="2.0"',
                                                                    'fmiVersion="3.0"')),

@@ -87,7 +87,7 @@ def test_bad_sweep_value_fails_before_running(tmp_path, capsys):
 @pytest.mark.parametrize("change, message", [
     (("kp = 150.0", "kpp = 150.0"), "unknown key converters[0]('vsc1').kpp (did you mean 'kp'?)"),
     (("stop = 1.0", 'stop = "long"'), "simulation.stop: expected a valid number, got 'long'"),
-    (('rating_mw = 2.0', 'rating_mw = 2.0\nfmu = "missing.fmu"'), "vsc1: FMU not found:"),
+    (('rating_mw = 2.0', 'rating_mw = 2.0\nfmu = "missing.fmu"'), "missing.fmu: FMU file not found"),
 ])
 def test_bad_input_exits_2_with_message(tmp_path, capsys, change, message):
     scenario = write(tmp_path, CASE_A.replace(*change))

@@ -40,15 +40,15 @@ def test_reference_layout_passes(tmp_path):
 def test_missing_fmu(tmp_path):
     loaded, compiled = scenario(tmp_path)
     (tmp_path / "vsc.fmu").unlink()
-    with pytest.raises(UserError, match=r"case.toml:\d+: vsc1: FMU not found: .*vsc.fmu"):
+    with pytest.raises(UserError, match=r"case.toml:\d+: vsc1: .*vsc.fmu: FMU file not found"):
         check_system(loaded, compiled)
 
 
 @pytest.mark.parametrize("kind, kwargs, message", [
-    ("me", {"cosim": False}, "model-exchange-only FMU"),
-    ("fmi1", {"fmi_version": "1.0"}, "FMI 1.0; GridSync runs FMI 2.0 and FMI 3.0"),
-    ("fmi4", {"fmi_version": "4.0"}, "FMI 4.0; GridSync runs FMI 2.0 and FMI 3.0"),
-    ("nobin", {"binary": False}, r"no linux64 binary \(binaries/linux64/m.so missing\)"),
+    ("me", {"cosim": False}, "model-exchange only FMU"),
+    ("fmi1", {"fmi_version": "1.0"}, "FMI version 1.0; the master runs FMI 2.0 and FMI 3.0"),
+    ("fmi4", {"fmi_version": "4.0"}, "FMI version 4.0; the master runs FMI 2.0 and FMI 3.0"),
+    ("nobin", {"binary": False}, r"no linux64 binary \(binaries/linux64/m.so missing; no binaries at all\)"),
 ])
 def test_unusable_fmus(tmp_path, kind, kwargs, message):
     fake_fmu(tmp_path / "vsc.fmu", [("u_re", "input"), ("i_re", "output")], **kwargs)
