@@ -69,8 +69,8 @@ def test_network_i0_feedthrough_on_u0_is_a_misfit(tmp_path, capsys):
     assert status == 1 and "i0_re depends directly on u0_re, u0_im" in out
 
 
-@pytest.mark.parametrize("kwargs, message", [({"cosim": False}, "model-exchange-only"),
-                                             ({"fmi_version": "1.0"}, "FMI 1.0"),
+@pytest.mark.parametrize("kwargs, message", [({"cosim": False}, "model-exchange only FMU"),
+                                             ({"fmi_version": "1.0"}, "FMI version 1.0"),
                                              ({"binary": False}, "no linux64 binary")])
 def test_unusable_fmu_exits_2(tmp_path, capsys, kwargs, message):
     path = fake_fmu(tmp_path / "x.fmu", [("u_re", "input")], **kwargs)
@@ -80,4 +80,4 @@ def test_unusable_fmu_exits_2(tmp_path, capsys, kwargs, message):
 
 def test_missing_file(tmp_path, capsys):
     status, out = check(capsys, tmp_path / "none.fmu", "--role", "grid")
-    assert status == 2 and "FMU not found" in out
+    assert status == 2 and "FMU file not found" in out
