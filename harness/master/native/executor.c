@@ -307,7 +307,8 @@ EXPORT int gs_span(const gs_program *p, gs_state *s)
         if ((r = gs_finish_point(p, s))) return r;
         if (s->nrows >= p->row_cap) return GS_FULL;
         if (s->points >= s->max_points || s->time >= s->pause_at) return GS_LIMIT;
-        if (s->wall_limit > 0 && wall_now() - started > s->wall_limit)   /* ~20 ns a point */
+        /* the clock (~20 ns) every 16 points: a span ends at most 15 points late */
+        if (s->wall_limit > 0 && (s->points & 15) == 0 && wall_now() - started > s->wall_limit)
             return GS_LIMIT;
     }
 }
