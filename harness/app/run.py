@@ -222,10 +222,9 @@ def run_compiled(compiled, out: Path, *, source: Path, title: str, description: 
     except KeyboardInterrupt:
         recorder.close()
         timings["run_s"] = time.perf_counter() - t1
-        rows = _rows_on_disk(recorder)
-        write_summary(out, status="interrupted", **base, timings=timings, rows=rows,
-                      final_values=recorder.final_values)
-        say(f"interrupted; {rows} rows kept in {recorder.path}")
+        write_summary(out, status="interrupted", **base, timings=timings, rows=recorder.rows,
+                      final_values=recorder.final_values)      # closed: what results.csv holds
+        say(f"interrupted; {recorder.rows} rows kept in {recorder.path}")
         raise
     finally:
         if progress is not None:
@@ -304,15 +303,6 @@ class _chain:
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
-
-
-def _rows_on_disk(recorder) -> int:
-    """Rows in the CSV: Ctrl-C can land between a row's write and the recorder's count of it."""
-    try:
-        with open(recorder.path, "rb") as f:
-            return max(0, sum(1 for _ in f) - 1)
-    except OSError:
-        return recorder.rows
 
 
 # ---------------------------------------------------------------------------------------------

@@ -2,8 +2,8 @@
 
 `BackgroundWriter(sinks, queued)` takes chunks with `put(times, rows)` (copied: the caller may
 reuse its buffers) and hands each, in order, to every sink's `write(times, rows)` on a worker
-thread (first calling `open()` there, for a sink that has one); at `close()` it calls every
-sink's `close()` there and waits. At most `queued` chunks wait while another is being written,
+thread (after every sink's `open()`, called there too); at `close()` it calls every sink's
+`close()` there and waits. At most `queued` chunks wait while another is being written,
 so a slow disk holds the master back rather than filling memory. The CSV formatter (C, through ctypes), file writes and pyarrow's encoding release the
 GIL, so on a second core the writing overlaps the stepping instead of adding to it.
 
@@ -24,6 +24,8 @@ _END = None
 
 class Sink(Protocol):
     path: Path
+
+    def open(self) -> None: ...
 
     def write(self, times: np.ndarray, rows: np.ndarray) -> None: ...
 
@@ -64,8 +66,7 @@ class BackgroundWriter:
         sink = None
         try:
             for sink in self._sinks:
-                if hasattr(sink, "open"):
-                    sink.open()
+                sink.open()
             while not ended:
                 item = self._queue.get()
                 ended = item is _END

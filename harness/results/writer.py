@@ -88,12 +88,15 @@ class CsvSink:
 
     def __init__(self, path: Path, row_format: str):
         self.path = path
-        self._file = open(path, "ab")
+        self._file = None
         self._format = row_format
         self._scratch = bytearray()      # the formatted lines of a chunk, reused
         self.rows = 0                    # on disk, and the last of them
         self.last_time: float | None = None
         self.last_row: np.ndarray | None = None
+
+    def open(self) -> None:
+        self._file = open(self.path, "ab")       # after the header the recorder wrote
 
     def write(self, times: np.ndarray, rows: np.ndarray) -> None:
         lines = format_rows(times, rows, self._format, self._scratch)
@@ -107,7 +110,8 @@ class CsvSink:
         self.last_time, self.last_row = float(times[-1]), rows[-1]
 
     def close(self) -> None:
-        self._file.close()
+        if self._file is not None:
+            self._file.close()
 
 
 class ParquetSink:

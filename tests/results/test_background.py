@@ -20,6 +20,9 @@ class Recording:
         self.closed = False
         self.gate, self.fail_at = gate, fail_at
 
+    def open(self):
+        pass
+
     def write(self, times, rows):
         if self.gate is not None:
             self.gate.wait()
