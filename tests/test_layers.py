@@ -13,7 +13,7 @@ HARNESS = Path(__file__).resolve().parents[1] / "harness"
 #: its cases through `cosim run`'s code, and `cosim run` runs campaigns)
 LAYERS = {
     "errors": 0,
-    "cbuild": 1, "powersystem": 1,
+    "cbuild": 1, "powersystem": 1, "hashing": 1,
     "fmu": 2, "export": 2, "results": 2,
     "master": 3, "analysis": 3,
     "probe": 4,

@@ -16,7 +16,6 @@ A manifest is a TOML file; paths in it are relative to the manifest's own folder
 """
 from __future__ import annotations
 
-import hashlib
 import tempfile
 import tomllib
 import zipfile
@@ -26,6 +25,7 @@ from typing import Union
 from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictFloat, StrictInt, ValidationError
 
 from harness.errors import UserError
+from harness.hashing import tree_sha256
 
 REBUILD_COMMAND = "cosim export --manifest {manifest}"
 
@@ -65,11 +65,7 @@ def source_hash(source: Path) -> str:
                        if p.is_file() and (p.suffix == ".mo" or p.name == "package.order"))
     else:
         raise ManifestError(f"{source}: Modelica source not found (expected a package folder or a .mo file)")
-    digest = hashlib.sha256()
-    for path in files:
-        digest.update(path.relative_to(root).as_posix().encode() + b"\0")
-        digest.update(path.read_bytes() + b"\0")
-    return digest.hexdigest()
+    return tree_sha256(root, files)
 
 
 def load(manifest_path: Path) -> Manifest:

@@ -16,17 +16,14 @@ import os
 from pathlib import Path
 from typing import Any
 
+from harness.hashing import file_sha256
 from harness.scenario import reference as ref
 from harness.scenario.load import LoadedScenario
 
 
 @functools.lru_cache(maxsize=None)
 def _file_hash(path: str, size: int, mtime_ns: int) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
+    return file_sha256(Path(path))
 
 
 def file_hash(path: Path) -> str:

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from harness.cbuild import cache_folder
 from harness.errors import UserError
+from harness.hashing import tree_sha256
 from harness.scenario import reference as ref
 
 MODEL = "GridSync.CollectorNetwork"
@@ -34,14 +35,10 @@ class NetworkExportError(UserError):
 
 def sources_hash(folder: Path) -> str:
     """sha256 over the relative names and contents of the `.mo` files of a Modelica package."""
-    digest = hashlib.sha256()
     files = sorted(p for p in folder.rglob("*.mo") if p.is_file())
     if not files:
         raise NetworkExportError(f"no Modelica sources (*.mo) under {folder}")
-    for p in files:
-        digest.update(p.relative_to(folder).as_posix().encode() + b"\0")
-        digest.update(p.read_bytes() + b"\0")
-    return digest.hexdigest()
+    return tree_sha256(folder, files)
 
 
 def topology(bus_parent: Sequence[int], conv_bus: Sequence[int]) -> Topology:
@@ -71,11 +68,8 @@ def overrides(topo: Topology) -> dict[str, str]:
 @functools.lru_cache(maxsize=1)
 def exporter_hash() -> str:
     """sha256 over the exporter's source files (a new runtime or code generator: a new export)."""
-    digest = hashlib.sha256()
-    for p in sorted(q for q in EXPORTER.rglob("*") if q.suffix in (".py", ".c", ".h")):
-        digest.update(p.relative_to(EXPORTER).as_posix().encode() + b"\0")
-        digest.update(p.read_bytes() + b"\0")
-    return digest.hexdigest()
+    return tree_sha256(EXPORTER, sorted(q for q in EXPORTER.rglob("*")
+                                        if q.suffix in (".py", ".c", ".h")))
 
 
 def topology_key(topo: Topology) -> str:

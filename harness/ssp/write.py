@@ -20,7 +20,6 @@ What goes where:
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import os
 import zipfile
@@ -28,6 +27,7 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from harness.fmu import FmuStore
+from harness.hashing import file_sha256
 from harness.master.ports import Link, open_units, resolve_links
 from harness.master.system import System
 from harness.ssp.common import (FMU_TYPE, GRIDSYNC_ANNOTATION, NAMESPACES, SCENARIO_RESOURCE,
@@ -55,7 +55,7 @@ def _resource_names(system: System) -> dict[Path, str]:
         path = Path(comp.fmu).resolve()
         if path in names:
             continue
-        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        digest = file_sha256(path)
         stem, name, k = path.stem, path.name, 1
         while name in digests and digests[name] != digest:
             k += 1
