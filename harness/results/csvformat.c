@@ -372,11 +372,3 @@ EXPORT int64_t csv_rows(const double *times, const double *rows, int64_t nrows, 
     }
     return (int64_t)(o - out);
 }
-
-/* The same for single numbers (tests); out must hold 25 bytes. */
-EXPORT int format_double(double x, char *out)
-{
-    int n = format17(x, out);
-    out[n] = 0;
-    return n;
-}
