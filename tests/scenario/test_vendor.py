@@ -1,7 +1,6 @@
 """A vendor converter (other port names, SI units) through `ports` + `units` gives the reference
 VSC's p.u. results. The vendor model wraps GridSync.VSC (models/VendorVSC.mo), so any difference
 comes from the mapping and scaling alone."""
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -9,17 +8,8 @@ import pandas as pd
 import pytest
 
 from harness.cli import main
+from vendor_vsc import I_BASE, PORTS, ROOT, S_BASE, V_BASE, export_vendor_vsc
 
-ROOT = Path(__file__).resolve().parents[2]
-V_BASE = 563.38                                   # V, peak phase voltage of 690 V
-S_BASE = 2e6                                      # VA, the Case A system base
-I_BASE = S_BASE / (1.5 * V_BASE)                  # A, amplitude-invariant phasors
-
-PORTS = {"u_re": "Vt_re", "u_im": "Vt_im", "i_re": "Iout_re", "i_im": "Iout_im", "f_pll": "PLL_f",
-         "u_q": "Vq", "u_mag": "Vmag", "i_d": "Id", "i_q": "Iq", "delta0": "core.delta0",
-         "id_normal": "core.id_normal", "iq_normal": "core.iq_normal",
-         "id_fault": "core.id_fault", "iq_fault": "core.iq_fault", "kp": "core.kp",
-         "ki": "core.ki", "sync_method": "core.sync_method"}
 VENDOR = f"""
 fmu = "FMU"
 ports = {{ {", ".join(f'{k} = "{v}"' for k, v in PORTS.items())} }}
@@ -31,13 +21,7 @@ parameters = {{ V_base = {V_BASE!r}, I_base = {I_BASE!r} }}
 @pytest.fixture(scope="module")
 def vendor_fmu(tmp_path_factory):
     pytest.importorskip("harness.export.pipeline")
-    from harness.export.pipeline import export
-    folder = tmp_path_factory.mktemp("vendor")
-    package = folder / "GridSync"
-    shutil.copytree(ROOT / "modelica" / "GridSync", package)
-    text = (Path(__file__).parent / "models" / "VendorVSC.mo").read_text()
-    (package / "VendorVSC.mo").write_text(text.replace("within ;", "within GridSync;", 1))
-    return export(package, "GridSync.VendorVSC", folder / "VendorVSC.fmu")
+    return export_vendor_vsc(tmp_path_factory.mktemp("vendor"))
 
 
 def run(tmp_path, text, name):

@@ -1,29 +1,18 @@
-import shutil
+import sys
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-V_BASE = 563.38                                   # V, peak phase voltage of 690 V
-S_BASE = 2e6                                      # VA, the Case A system base
-I_BASE = S_BASE / (1.5 * V_BASE)                  # A, amplitude-invariant phasors
-PORTS = {"u_re": "Vt_re", "u_im": "Vt_im", "i_re": "Iout_re", "i_im": "Iout_im", "f_pll": "PLL_f",
-         "u_q": "Vq", "u_mag": "Vmag", "i_d": "Id", "i_q": "Iq", "delta0": "core.delta0",
-         "id_normal": "core.id_normal", "iq_normal": "core.iq_normal",
-         "id_fault": "core.id_fault", "iq_fault": "core.iq_fault", "kp": "core.kp",
-         "ki": "core.ki", "sync_method": "core.sync_method"}
+sys.path.insert(0, str(ROOT / "tests" / "scenario"))     # vendor_vsc.py
+
+from vendor_vsc import I_BASE, PORTS, S_BASE, V_BASE, export_vendor_vsc  # noqa: E402
 
 
 @pytest.fixture(scope="session")
 def vendor_fmu(tmp_path_factory):
     """The SI-unit vendor converter of tests/scenario/models (it wraps GridSync.VSC)."""
-    from harness.export.pipeline import export
-    folder = tmp_path_factory.mktemp("vendor")
-    package = folder / "GridSync"
-    shutil.copytree(ROOT / "modelica" / "GridSync", package)
-    text = (ROOT / "tests" / "scenario" / "models" / "VendorVSC.mo").read_text()
-    (package / "VendorVSC.mo").write_text(text.replace("within ;", "within GridSync;", 1))
-    return export(package, "GridSync.VendorVSC", folder / "VendorVSC.fmu")
+    return export_vendor_vsc(tmp_path_factory.mktemp("vendor"))
 
 
 @pytest.fixture
