@@ -1,7 +1,6 @@
 """A vendor converter (other port names, SI units) through `ports` + `units` gives the reference
 VSC's p.u. results. The vendor model wraps GridSync.VSC (models/VendorVSC.mo), so any difference
 comes from the mapping and scaling alone."""
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
