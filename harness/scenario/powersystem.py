@@ -18,7 +18,7 @@ from harness.master.system import Component, Connection, Event, Options, PortMap
 from harness.powersystem import ConverterData, Fault, GridData, PowerSystem, perunit
 from harness.powersystem.operating import steady_state_angles
 from harness.scenario import reference as ref
-from harness.scenario.load import LoadedScenario, where
+from harness.scenario.load import LoadedScenario, load, where
 from harness.scenario.schema import SYNC_METHODS, Converter, Scenario
 from harness.scenario.topology import TopologyError, bus_tree, expand_feeders, impedance_pu
 
@@ -79,7 +79,6 @@ def _transformer_pu(conv: Converter, s_base: float) -> complex:
 def power_system_of(path: str | Path) -> PowerSystem:
     """The power system of the scenario file at `path` (what the analysis needs to judge or
     re-simulate a results folder; the application layer hands it this function)."""
-    from harness.scenario.load import load
     return power_system(load(path).model)[0]
 
 
