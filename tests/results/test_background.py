@@ -82,3 +82,16 @@ def test_close_with_nothing_put():
     w = BackgroundWriter([sink])
     w.close()
     assert sink.closed and sink.chunks == []
+
+
+def test_a_sink_failing_otherwise_is_reported_as_an_os_error_naming_it():
+    """An exception that is no OSError (an encoder's ValueError, say) is told with its type."""
+    class Broken(Recording):
+        def write(self, times, rows):
+            raise ValueError("column count mismatch")
+
+    w = BackgroundWriter([Broken()])
+    w.put(np.zeros(1), np.zeros((1, 1)))
+    with pytest.raises(OSError, match=r"^recording.csv: could not be written: "
+                                      r"ValueError: column count mismatch$"):
+        w.close()
