@@ -4,8 +4,9 @@
 reuse its buffers) and hands each, in order, to every sink's `write(times, rows)` on a worker
 thread (after every sink's `open()`, called there too); at `close()` it calls every sink's
 `close()` there and waits. At most `queued` chunks wait while another is being written,
-so a slow disk holds the master back rather than filling memory. The CSV formatter (C, through ctypes), file writes and pyarrow's encoding release the
-GIL, so on a second core the writing overlaps the stepping instead of adding to it.
+so a slow disk holds the master back rather than filling memory. The CSV formatter (C,
+through ctypes), file writes and pyarrow's encoding release the GIL, so on a second core the
+writing overlaps the stepping instead of adding to it.
 
 A sink's error (a full disk, an unwritable file) is raised as an OSError in the master's
 thread at the next `put` or at `close()`, naming the file; the chunks before it are on disk.
