@@ -1,11 +1,6 @@
-from pathlib import Path
-
 import pytest
 
-EXAMPLE = Path(__file__).resolve().parents[2] / "scenarios" / "realcode"
-SOURCE = EXAMPLE / "gfl_controller.c"
-MAP = EXAMPLE / "gfl_controller.toml"
-SCENARIO = EXAMPLE / "case_a_dll.toml"
+from realcode_example import MAP, SOURCE
 
 
 @pytest.fixture(scope="session")

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
-from conftest import MAP  # noqa: E402
+from realcode_example import MAP  # noqa: E402
 
 from harness.cli import main  # noqa: E402
 

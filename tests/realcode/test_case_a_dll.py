@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
-from conftest import SCENARIO  # noqa: E402
+from realcode_example import SCENARIO  # noqa: E402
 
 from harness.cli import main  # noqa: E402
 

@@ -12,7 +12,7 @@ import pytest
 from fmpy.fmi1 import FMICallException
 
 sys.path.insert(0, str(Path(__file__).parent))
-from conftest import MAP, SOURCE  # noqa: E402
+from realcode_example import MAP, SOURCE  # noqa: E402
 from fmu_driver import drive  # noqa: E402
 
 from harness.cli import main  # noqa: E402
