@@ -124,10 +124,12 @@ def _parse_value(el: ET.Element, where: str):
                 if text not in ("true", "false", "1", "0"):
                     raise ValueError(text)
                 return text in ("true", "1")
+            if kind == "String":
+                return text
         except ValueError:
             raise SspError(f"{where}: <ssv:{kind} value={text!r}> is not a valid {kind}") from None
-        raise SspError(f"{where}: <ssv:{kind}> parameters are not supported (Real, Integer and "
-                       "Boolean are)")
+        raise SspError(f"{where}: <ssv:{kind}> parameters are not supported (Real, Integer, "
+                       "Boolean and String are)")
     raise SspError(f"{where}: no value")
 
 
@@ -171,6 +173,26 @@ def _bindings(comp: ET.Element, base: Path, ssd_path: Path) -> dict:
                 raise SspError(f"{where}: give a source .ssv or one inline <ssd:ParameterValues>")
             out.update(_parameter_set(values[0], where))
     return out
+
+
+def _check_against_connectors(comp: ET.Element, values: dict, where: str) -> None:
+    """A bound value whose kind (text or number) is not its connector's declared type is refused
+    here, before anything runs; parameters without a connector are checked against the FMU when
+    they are set."""
+    connectors = comp.find(q("ssd", "Connectors"))
+    for con in (connectors if connectors is not None else []):
+        name = con.get("name")
+        if name not in values:
+            continue
+        ssc = "{" + NAMESPACES["ssc"] + "}"
+        typed = [c.tag.removeprefix(ssc) for c in con if c.tag.startswith(ssc)]
+        if not typed or typed[0] not in ("Real", "Integer", "Boolean", "String"):
+            continue
+        is_text = isinstance(values[name], str)
+        if is_text != (typed[0] == "String"):
+            given = "<ssv:String>" if is_text else "a number or boolean"
+            raise SspError(f"{where}: parameter {name!r}: {given} for a connector of type "
+                           f"ssc:{typed[0]}; give <ssv:{typed[0]} value=...>")
 
 
 def _annotation(root: ET.Element) -> dict | None:
@@ -282,6 +304,7 @@ def _read(path: Path, folder: Path, tmp: Path | None, overrides) -> SspStudy:
             raise SspError(f"{where}: source {source!r} not found in the SSP")
         sources[name] = fmu
         params[name] = _bindings(comp, ssd_path.parent, label)
+        _check_against_connectors(comp, params[name], where)
     if not sources:
         raise SspError(f"{label}: the system has no components")
     options = dict((gs or {}).get("options", {}))

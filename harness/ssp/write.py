@@ -42,8 +42,11 @@ def _value_element(parent: ET.Element, fmi_type: str, value) -> ET.Element:
         return ET.SubElement(parent, q("ssv", "Boolean"), value="true" if value else "false")
     if fmi_type in ("Integer", "Enumeration"):
         return ET.SubElement(parent, q("ssv", "Integer"), value=str(int(value)))
+    if fmi_type == "String":
+        return ET.SubElement(parent, q("ssv", "String"), value=str(value))
     if fmi_type != "Real":
-        raise SspError(f"parameter of type {fmi_type}: GridSync writes Real, Integer and Boolean")
+        raise SspError(f"parameter of type {fmi_type}: GridSync writes Real, Integer, Boolean "
+                       "and String")
     return ET.SubElement(parent, q("ssv", "Real"), value=real_text(value))
 
 
@@ -112,8 +115,8 @@ def build_ssd(system: System, links: dict[tuple[str, str], Link], units_of: dict
                 if var.type == "Real" and var.unit:
                     attrs["unit"] = var.unit
                     used_units[var.unit] = units_of[comp.name].unit_definition(var.unit)
-                ET.SubElement(con, q("ssc", var.type if var.type in ("Real", "Integer", "Boolean")
-                                     else "Real"), **attrs)
+                ET.SubElement(con, q("ssc", var.type if var.type in ("Real", "Integer", "Boolean",
+                                                                  "String") else "Real"), **attrs)
         if parameters[comp.name]:
             bindings = ET.SubElement(comp_el, q("ssd", "ParameterBindings"))
             binding = ET.SubElement(bindings, q("ssd", "ParameterBinding"))

@@ -93,3 +93,23 @@ def test_a_campaign_axis_over_a_string_parameter(runs, tmp_path, gfl_fmu):
         rows = pd.read_csv(out / "cases" / by_value[value] / "results.csv")
         assert list(rows.columns) == list(runs[single].columns)
         assert np.array_equal(rows.to_numpy(), runs[single].to_numpy())
+
+
+def test_a_string_parameter_survives_an_ssp_round_trip(runs, tmp_path, gfl_fmu):
+    """`cosim ssp export` writes the String parameter as <ssv:String> on an ssc:String connector,
+    and the archive runs the same rows as the scenario."""
+    import re
+    import zipfile
+    sc = dll_scenario(tmp_path, gfl_fmu)
+    archive = tmp_path / "dll.ssp"
+    assert main(["ssp", "export", str(sc), "-o", str(archive), "--set", EMT, "--set", NO_FIGURES,
+                 "--set", STOP, "--set", 'converters.vsc1.isolation="none"', "--set", SET]) == 0
+    with zipfile.ZipFile(archive) as zf:
+        ssd = zf.read("SystemStructure.ssd").decode()
+    assert re.search(r'<ssv:Parameter name="SyncMode">\s*<ssv:String value="freeze" />', ssd)
+    assert re.search(r'<ssd:Connector name="SyncMode" kind="parameter">\s*<ssc:String />', ssd)
+    out = tmp_path / "from_ssp"
+    assert main(["run", str(archive), "--quiet", "--out", str(out)]) == 0
+    rows = pd.read_csv(out / "results.csv")
+    assert list(rows.columns) == list(runs["string"].columns)
+    assert np.array_equal(rows.to_numpy(), runs["string"].to_numpy())

@@ -60,7 +60,7 @@ REFUSALS = [
                                            'source="resources/Grid.fmu" implementation="ModelExchange"', 1),
      r"implementation 'ModelExchange': GridSync runs FMUs as co-simulation"),
     ("string parameter", lambda t: t.replace('<ssv:Real value="0.1" />', '<ssv:String value="x" />', 1),
-     r"parameter 'R': <ssv:String> parameters are not supported"),
+     r"parameter 'R': <ssv:String> for a connector of type ssc:Real; give <ssv:Real value=...>"),
     ("system connection", lambda t: re.sub(r'startElement="network" ', "", t, count=1),
      r"connections to the system's own connectors are not supported"),
     ("unknown element", lambda t: t.replace('startElement="network"', 'startElement="netwrk"', 1),
