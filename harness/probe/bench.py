@@ -135,10 +135,10 @@ class Bench:
             inst.close()
 
     def _run(self, inst, steps, source, settings, z, port) -> Trace:
-        h = self.step
-        e0 = source(0.0)
+        """Set up, start at rest on the source, then record `steps` points; the domain's
+        `_terminal` says how the source meets the converter's ports."""
         explicit_delta0 = "delta0" in settings
-        settings.setdefault("delta0", cmath.phase(e0))
+        settings.setdefault("delta0", cmath.phase(source(0.0)))
         settings.setdefault("x0", 0.0)
         inst.setup_experiment(0.0)
         for name, value in self.target.parameters.items():
@@ -148,7 +148,40 @@ class Bench:
                 fmu_name, factor = self.target.settable[name]
                 var = self.vars[fmu_name]
                 inst.set(var, value * factor if var.type == "Real" else value)
+        terminal = self._terminal(inst, source, z, port)
+        inst.enter_initialization_mode()
+        u0 = terminal(0.0)[0]
+        if z != 0 and self.can_set("delta0") and not explicit_delta0:
+            # at rest on a Thevenin source: the PLL angle is that of the terminal voltage,
+            # which depends on the current it sets (a fixed point; fixed parameters may be
+            # set in initialization mode, FMI 2.0)
+            var = self.vars[self.target.settable["delta0"][0]]
+            for _ in range(100):
+                inst.set(var, cmath.phase(u0))
+                u1 = terminal(0.0)[0]
+                if abs(u1 - u0) < 1e-14:
+                    break
+                u0 = u1
+        inst.exit_initialization_mode()
+        time = np.arange(steps + 1) * self.step
+        us = np.empty(steps + 1, complex)
+        is_ = np.empty(steps + 1, complex)
+        mons = {c: np.empty(steps + 1) for c in self.monitors}
+        for k in range(steps + 1):
+            t = time[k]
+            us[k], is_[k], values = terminal(t)
+            for c, v in zip(self.monitors, values):
+                mons[c][k] = v
+            if k < steps:
+                inst.do_step(t, self.step)
+        bad = [c for c, a in (("i", is_), *mons.items()) if not np.all(np.isfinite(a))]
+        if bad:
+            raise ProbeError(f"{self.archive.label}: non-finite {', '.join(bad)} on the test bench")
+        return Trace(time, us, is_, mons)
 
+    def _terminal(self, inst, source, z, port):
+        """t -> (U, I, monitor values): the phasor source put on `u_re, u_im` (through the
+        Thevenin impedance, iterated where the current depends on the voltage)."""
         def put(c, value):
             var, pm = port[c]
             inst.set(var, (value - pm.offset) / pm.scale)
@@ -157,54 +190,27 @@ class Bench:
             var, pm = port[c]
             return inst.get([var])[0] * pm.scale + pm.offset
 
+        def current_at(u):
+            put("u_re", u.real)
+            put("u_im", u.imag)
+            return complex(get("i_re"), get("i_im"))
+
         def terminal(t):
             e = source(t)
             if z == 0:
-                put("u_re", e.real)
-                put("u_im", e.imag)
-                return e, complex(get("i_re"), get("i_im"))
-            u = e
-            for _ in range(1 if not self.feedthrough else 50):
-                put("u_re", u.real)
-                put("u_im", u.imag)
-                i = complex(get("i_re"), get("i_im"))
-                new = e + z * i
-                if abs(new - u) < 1e-12:
-                    break
-                u = new
-            put("u_re", u.real)
-            put("u_im", u.imag)
-            return u, complex(get("i_re"), get("i_im"))
+                u, i = e, current_at(e)
+            else:
+                u = e
+                for _ in range(1 if not self.feedthrough else 50):
+                    i = current_at(u)
+                    new = e + z * i
+                    if abs(new - u) < 1e-12:
+                        break
+                    u = new
+                i = current_at(u)
+            return u, i, [get(c) for c in self.monitors]
 
-        inst.enter_initialization_mode()
-        u0, _ = terminal(0.0)
-        if z != 0 and self.can_set("delta0") and not explicit_delta0:
-            # at rest on a Thevenin source: the PLL angle is that of the terminal voltage,
-            # which depends on the current it sets (a fixed point; fixed parameters may be
-            # set in initialization mode, FMI 2.0)
-            var = self.vars[self.target.settable["delta0"][0]]
-            for _ in range(100):
-                inst.set(var, cmath.phase(u0))
-                u1, _ = terminal(0.0)
-                if abs(u1 - u0) < 1e-14:
-                    break
-                u0 = u1
-        inst.exit_initialization_mode()
-        time = np.arange(steps + 1) * h
-        us = np.empty(steps + 1, complex)
-        is_ = np.empty(steps + 1, complex)
-        mons = {c: np.empty(steps + 1) for c in self.monitors}
-        for k in range(steps + 1):
-            t = time[k]
-            us[k], is_[k] = terminal(t)
-            for c in self.monitors:
-                mons[c][k] = get(c)
-            if k < steps:
-                inst.do_step(t, h)
-        bad = [c for c, a in (("i", is_), *mons.items()) if not np.all(np.isfinite(a))]
-        if bad:
-            raise ProbeError(f"{self.archive.label}: non-finite {', '.join(bad)} on the test bench")
-        return Trace(time, us, is_, mons)
+        return terminal
 
 
 def rotating(magnitude: float = 1.0, df: float = 0.0, phase: float = 0.0):

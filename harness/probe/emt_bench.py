@@ -14,13 +14,11 @@ from __future__ import annotations
 import cmath
 import math
 
-import numpy as np
-
 from harness.fmu.archive import FmuStore
 from harness.fmu.errors import FmuCheckError
 from harness.fmu.isolation import isolated
 from harness.master.system import PortMap
-from harness.probe.bench import MONITORS, Bench, ProbeError, Target, Trace
+from harness.probe.bench import MONITORS, Bench, ProbeError, Target
 
 #: s: the EMT domain's communication step (the paper's 5 us)
 EMT_STEP = 5e-6
@@ -59,18 +57,10 @@ class EmtBench(Bench):
     def with_step(self, step: float) -> "EmtBench":
         return EmtBench(self.target, step=step, f_nom=self.f_nom)
 
-    def _run(self, inst, steps, source, settings, z, port) -> Trace:
-        h, w = self.step, 2 * math.pi * self.f_nom
-        settings.setdefault("delta0", cmath.phase(source(0.0)))
-        settings.setdefault("x0", 0.0)
-        inst.setup_experiment(0.0)
-        for name, value in self.target.parameters.items():
-            inst.set(self.vars[name], value)
-        for name, value in settings.items():
-            if self.can_set(name):
-                fmu_name, factor = self.target.settable[name]
-                var = self.vars[fmu_name]
-                inst.set(var, value * factor if var.type == "Real" else value)
+    def _terminal(self, inst, source, z, port):
+        """t -> (U, I, monitor values): the phasor source put on `u_a, u_b, u_c` as its
+        instantaneous balanced phases; U and I are the grid-frame space vectors."""
+        w = 2 * math.pi * self.f_nom
         ins = [port[c] for c in INPUTS]
         reads = [port[c] for c in (*OUTPUTS, *self.monitors)]
         read_vars = [var for var, _ in reads]
@@ -102,29 +92,4 @@ class EmtBench(Bench):
                 u = new
             return u, i, mons
 
-        inst.enter_initialization_mode()
-        u0, _, _ = terminal(0.0)
-        if z != 0 and self.can_set("delta0"):
-            var = self.vars[self.target.settable["delta0"][0]]
-            for _ in range(100):
-                inst.set(var, cmath.phase(u0))
-                u1, _, _ = terminal(0.0)
-                if abs(u1 - u0) < 1e-14:
-                    break
-                u0 = u1
-        inst.exit_initialization_mode()
-        time = np.arange(steps + 1) * h
-        us = np.empty(steps + 1, complex)
-        is_ = np.empty(steps + 1, complex)
-        mons = {c: np.empty(steps + 1) for c in self.monitors}
-        for k in range(steps + 1):
-            t = time[k]
-            us[k], is_[k], values = terminal(t)
-            for c, v in zip(self.monitors, values):
-                mons[c][k] = v
-            if k < steps:
-                inst.do_step(t, h)
-        bad = [c for c, a in (("i", is_), *mons.items()) if not np.all(np.isfinite(a))]
-        if bad:
-            raise ProbeError(f"{self.archive.label}: non-finite {', '.join(bad)} on the test bench")
-        return Trace(time, us, is_, mons)
+        return terminal
