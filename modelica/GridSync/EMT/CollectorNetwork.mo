@@ -65,6 +65,7 @@ protected
   discrete Real vct[3*N] "Terminal capacitor voltages";
   discrete Real ip0[3*N] "Converter currents of the last step's inputs";
   discrete Real vp0[3] "Grid-connection-point voltage of the last step's inputs";
+  discrete Real vp1[3] "Grid-connection-point voltage of the inputs of the step before";
   // work arrays of the sweeps
   discrete Real D[M] "Reduced diagonal of bus m (its subtree eliminated)";
   discrete Real S[M] "Reduced injection of bus m";
@@ -96,6 +97,7 @@ initial equation
       ip0[p*N + k] = (it_init_re[k] + (Bt[k]*Bt[k]*Rdt[k]*u_init_re[k] - Bt[k]*u_init_im[k])/(1 + Bt[k]*Bt[k]*Rdt[k]*Rdt[k]))*cos(w_b*(time - h) - p*2*pi/3) - (it_init_im[k] + (Bt[k]*Bt[k]*Rdt[k]*u_init_im[k] + Bt[k]*u_init_re[k])/(1 + Bt[k]*Bt[k]*Rdt[k]*Rdt[k]))*sin(w_b*(time - h) - p*2*pi/3);
     end for;
     vp0[p + 1] = u0_init_re*cos(w_b*(time - h) - p*2*pi/3) - u0_init_im*sin(w_b*(time - h) - p*2*pi/3);
+    vp1[p + 1] = u0_init_re*cos(w_b*(time - 2*h) - p*2*pi/3) - u0_init_im*sin(w_b*(time - 2*h) - p*2*pi/3);
   end for;
 equation
   for m in 1:M loop
@@ -162,7 +164,8 @@ algorithm
       // two: the GCP voltage to the middle of the step and held over it (second order in h, and
       // it damps the mode of the GCP capacitor with the root branches, see modelica/README.md)
       ip := if p == 0 then u0_a elseif p == 1 then u0_b else u0_c;
-      u0p := 1.5*ip - 0.5*vp0[p + 1];
+      u0p := 1.75*ip - vp0[p + 1] + 0.25*vp1[p + 1];
+      vp1[p + 1] := vp0[p + 1];
       vp0[p + 1] := ip;
       for m in 1:M loop
         vpar := if bus_parent[m] == 0 then u0p else vb[p*M + bus_parent[m]];

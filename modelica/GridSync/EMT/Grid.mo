@@ -35,6 +35,9 @@ protected
   constant Real R_min(unit = "1") = 1e-6 "Smallest fault resistance (a bolted fault)";
   constant Real X_min(unit = "1") = 1e-6 "Smallest source reactance";
   constant Real c3 = 0.86602540378443864676 "sin(2 pi/3)";
+  constant Real w1 = 0.6 "Weight of the network current at the end of the step in the step's mean current";
+  constant Real w0 = 0.3 "Weight of the current at the start of the step";
+  constant Real wm = 0.1 "Weight of the current one step before the start";
   parameter Real w_b(unit = "rad/s") = 2*pi*f_nom "Base angular frequency";
   parameter Real gf(unit = "1") = 1/max(R_fault, R_min) "Fault conductance";
   parameter Real kr = R_p*R_p/(R_p*R_p + X*X) "Re of R_p/(R_p + j X): the share of the source current in its inductance";
@@ -45,6 +48,8 @@ protected
   discrete Real ils[3] "Current of the source inductance";
   discrete Real iFs[3] "Source-branch plus fault current";
   discrete Real es[3] "Source voltage";
+  discrete Real ins[3] "Current into the grid at t_last (the input held over the step that ended there)";
+  discrete Real ins2[3] "Current into the grid one step before t_last";
   discrete Real t_last(unit = "s", start = 0) "Last finalized instant of the trapezoidal rule";
   // work variables: the step to time (outputs) and the step finalized at a sample (to tt)
   Real o_dt;
@@ -92,6 +97,9 @@ initial equation
     // in the steady state the source inductance carries ig R_p/(R_p + j X)
     ils[p] = (ig_init_re*kr - ig_init_im*ki)*cos(w_b*time - (p - 1)*2*pi/3) - (ig_init_re*ki + ig_init_im*kr)*sin(w_b*time - (p - 1)*2*pi/3);
     iFs[p] = igs[p];
+    // the network current in the steady state: the source branch plus the capacitor's j B u
+    ins[p] = (ig_init_re - B_gcp*u_init_im)*cos(w_b*time - (p - 1)*2*pi/3) - (ig_init_im + B_gcp*u_init_re)*sin(w_b*time - (p - 1)*2*pi/3);
+    ins2[p] = (ig_init_re - B_gcp*u_init_im)*cos(w_b*(time - h) - (p - 1)*2*pi/3) - (ig_init_im + B_gcp*u_init_re)*sin(w_b*(time - h) - (p - 1)*2*pi/3);
     es[p] = (if fault_type == 0 and time >= t_fault - t_eps and time < t_clear - t_eps then U_fault else U_pre)*cos(2*pi*(f_nom + df)*time + (if fault_type == 0 and time >= t_fault - t_eps and time < t_clear - t_eps then phase_jump else 0.0) - (p - 1)*2*pi/3);
   end for;
 equation
@@ -130,7 +138,7 @@ algorithm
     // vx0 = u0 - e0 - Rg ig0; capacitor with the current into the grid constant over the step:
     // gc (u1 - u0) = 2 i - iF1 - iF0, iF = source-branch current + fault current
     o_j[p] := (ils[p] + o_a*(us[p] - es[p] - o_Rg*igs[p]))/(1 + o_Rg*(o_a + 1/R_p));
-    o_r[p] := 2*(if p == 1 then i_a elseif p == 2 then i_b else i_c) + o_gc*us[p] - iFs[p] - o_j[p] + o_gs*o_e[p];
+    o_r[p] := 2*(w1*(if p == 1 then i_a elseif p == 2 then i_b else i_c) + w0*ins[p] + wm*ins2[p]) + o_gc*us[p] - iFs[p] - o_j[p] + o_gs*o_e[p];
   end for;
   o_ga := if o_f > 0.5 and fault_type == 1 then gf else 0.0;
   o_gg := if o_f > 0.5 and fault_type == 3 then gf else 0.0;
@@ -163,7 +171,7 @@ algorithm
         // vx0 = u0 - e0 - Rg ig0; capacitor with the current into the grid constant over the step:
         // gc (u1 - u0) = 2 i - iF1 - iF0, iF = source-branch current + fault current
         s_j[p] := (ils[p] + s_a*(us[p] - es[p] - s_Rg*igs[p]))/(1 + s_Rg*(s_a + 1/R_p));
-        s_r[p] := 2*(if p == 1 then i_a elseif p == 2 then i_b else i_c) + s_gc*us[p] - iFs[p] - s_j[p] + s_gs*se[p];
+        s_r[p] := 2*(w1*(if p == 1 then i_a elseif p == 2 then i_b else i_c) + w0*ins[p] + wm*ins2[p]) + s_gc*us[p] - iFs[p] - s_j[p] + s_gs*se[p];
       end for;
       s_ga := if s_f and fault_type == 1 then gf else 0.0;
       s_gg := if s_f and fault_type == 3 then gf else 0.0;
@@ -183,7 +191,11 @@ algorithm
       iFs[2] := igs[2] + s_gg*s_v[2] + s_gbc*(s_v[2] - s_v[3]);
       iFs[3] := igs[3] + s_gg*s_v[3] + s_gbc*(s_v[3] - s_v[2]);
       t_last := tt;
+      ins2 := ins;
     end if;
+    ins[1] := i_a;
+    ins[2] := i_b;
+    ins[3] := i_c;
   end when;
   annotation(experiment(StartTime = 0, StopTime = 1, Interval = 5e-6), __GridSync(maxStep = 5e-6));
 end Grid;
