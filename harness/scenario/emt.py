@@ -43,7 +43,7 @@ class EmtShunts:
     """p.u. shunt susceptances the EMT FMUs run with; the shunt admittances and the source
     impedance at f_nom as the models have them: a bus's or terminal's capacitor in series with
     its damping resistance Rd (`j b / (1 + j b Rd)`), the source R + j X with its damping
-    resistance R_p across the inductance (`Zg = R + j X R_p / (R_p + j X)`; the front end
+    branch R_p - j X_p across the inductance (`Zg = R + j X || (R_p - j X_p)`; the front end
     chooses R and X so that this is the scenario's impedance, `source_elements`)."""
     b_gcp: float
     bb: tuple[float, ...]
@@ -51,34 +51,43 @@ class EmtShunts:
     zg: complex
     yb: tuple[complex, ...]
     yt: tuple[complex, ...]
-    r_p: float | None = None
+    damper: complex | None = None
 
 
-def source_elements(zg: complex, r_p: float | None, key: str = "grid") -> complex:
-    """R + j X of the EMT Grid's source branch R + (j X || R_p) whose impedance at f_nom is the
-    scenario's `zg`: the damping resistance across the inductance would otherwise add
-    X^2/R_p of resistance at 50 Hz (0.003 p.u. at Case A's X = 0.3, R_p = 30: 3 % of its FFC
-    offset term -R = -0.103, which the EMT estimate then carried).
+def damped_source(r: float, x: float, damper: complex | None) -> complex:
+    """The EMT Grid's source branch at f_nom: R + j X || (R_p - j X_p)."""
+    if damper is None or x == 0:
+        return complex(r, x)
+    return r + 1j * x * damper / (damper + 1j * x)
 
-    Im: X R_p^2 / (R_p^2 + X^2) = X_g, the smaller root X = 2 X_g R_p / (R_p + sqrt(R_p^2 - 4 X_g^2))
-    (real for R_p >= 2 X_g); Re: R + X_g X / R_p = R_g.
+
+def source_elements(zg: complex, damper: complex | None, key: str = "grid") -> complex:
+    """R + j X of the EMT Grid's source branch R + (j X || Z_d), Z_d = R_p - j X_p the damping
+    branch, whose impedance at f_nom is the scenario's `zg`: the damper would otherwise add its
+    share at 50 Hz (X^2 R_p/(R_p^2 + X_p^2) of resistance: 3e-5 p.u. at Case A's X = 0.3 with
+    the defaults R_p = 30, X_p = 300; 0.003 p.u., 3 % of its FFC offset term, with R_p alone).
+
+    With g = Re(1/Z_d): R_g - R = A must make 1/(A + j X_g) - 1/Z_d purely imaginary,
+    A/(A^2 + X_g^2) = g, the smaller root A = (1 - sqrt(1 - 4 g^2 X_g^2))/(2 g) (real for
+    g <= 1/(2 X_g)); then 1/(j X) = 1/(A + j X_g) - 1/Z_d.
     """
-    if r_p is None or zg.imag == 0:
+    if damper is None or zg.imag == 0:
         return zg
     r_g, x_g = zg.real, zg.imag
-    disc = r_p * r_p - 4 * x_g * x_g
+    g = (1 / damper).real
+    disc = 1 - 4 * g * g * x_g * x_g
+    what = f"R_p = {damper.real:g}, X_p = {-damper.imag:g} p.u."
     if disc < 0:
-        raise UserError(f"{key}: the EMT Grid's damping resistance R_p = {r_p:g} p.u. cannot give "
-                        f"the source reactance {x_g:g} p.u. at f_nom (R_p || j X tops out at "
-                        f"R_p/2); set [grid] parameters.R_p to at least {2 * abs(x_g):g}")
-    x = 2 * x_g * r_p / (r_p + disc ** 0.5)
-    r = r_g - x_g * x / r_p
-    if r < 0:
-        raise UserError(f"{key}: the source resistance {r_g:g} p.u. is below the "
-                        f"{x_g * x / r_p:g} p.u. that the EMT Grid's damping resistance R_p = "
-                        f"{r_p:g} p.u. adds at f_nom; raise [grid] parameters.R_p (to at least "
-                        f"{x_g * x_g / max(r_g, 1e-12):.3g}) or the resistance")
-    return complex(r, x)
+        raise UserError(f"{key}: the EMT Grid's damping branch ({what}) cannot give the source "
+                        f"reactance {x_g:g} p.u. at f_nom (it needs R_p/(R_p^2 + X_p^2) <= "
+                        f"1/(2 X) = {1 / (2 * abs(x_g)):g}); raise [grid] parameters.X_p or R_p")
+    a = 2 * g * x_g * x_g / (1 + disc ** 0.5)
+    if r_g - a < 0:
+        raise UserError(f"{key}: the source resistance {r_g:g} p.u. is below the {a:g} p.u. that "
+                        f"the EMT Grid's damping branch ({what}) adds at f_nom; raise [grid] "
+                        f"parameters.X_p or R_p, or the resistance")
+    x = -1 / (1 / complex(a, x_g) - 1 / damper).imag
+    return complex(r_g - a, x)
 
 
 def fmu_start_values(path: Path) -> dict[str, object]:
@@ -117,14 +126,15 @@ def shunts(power: PowerSystem, grid_defaults: dict, network_defaults: dict,
     yb = tuple(damped(b, f"{N['rdb']}[{m}]") for m, b in enumerate(bb, start=1))
     yt = tuple(damped(b, f"{N['rdt']}[{k}]") for k, b in enumerate(bt, start=1))
     r_p = grid_extra.get(E["r_p"], grid_defaults.get(E["r_p"]))
-    r_p = None if r_p is None else float(r_p)
+    x_p = grid_extra.get(E["x_p"], grid_defaults.get(E["x_p"])) or 0.0
+    damper = None if r_p is None else complex(float(r_p), -float(x_p))
     # the source elements are chosen for the scenario's impedance (source_elements), unless
     # the scenario sets them itself
     zg = power.grid.zg
     given = complex(grid_extra.get(ref.GRID["r_pu"], zg.real), grid_extra.get(ref.GRID["x_pu"], zg.imag))
-    if given != zg and r_p is not None and given.imag != 0:
-        zg = given.real + 1j * given.imag * r_p / (r_p + 1j * given.imag)
-    return EmtShunts(b_gcp, bb, bt, complex(zg), yb, yt, r_p)
+    if given != zg:
+        zg = damped_source(given.real, given.imag, damper)
+    return EmtShunts(b_gcp, bb, bt, complex(zg), yb, yt, damper)
 
 
 def step_problem(step: float, defaults: dict[str, dict]) -> str | None:
@@ -166,10 +176,10 @@ def grid_parameters(power: PowerSystem, sh: EmtShunts, state: ChargedState) -> d
     if fault is not None and fault.kind != "abc":
         params[E["r_fault"]] = fault.r_fault
     G = ref.GRID
-    z = source_elements(power.grid.zg, sh.r_p, "grid")
+    z = source_elements(power.grid.zg, sh.damper, "grid")
     params.update({G["r_pu"]: z.real, G["x_pu"]: z.imag})
     if fault is not None and fault.zg_fault is not None:
-        z = source_elements(fault.zg_fault, sh.r_p, "grid.fault")
+        z = source_elements(fault.zg_fault, sh.damper, "grid.fault")
         params.update({G["r_fault"]: z.real, G["x_fault"]: z.imag})
     _phasor(params, "u_init", state.u_gcp)
     _phasor(params, "ig_init", state.i_grid)

@@ -75,7 +75,7 @@ EMT_CONVERTER_OUTPUTS = ("i_a", "i_b", "i_c")
 #: EMT Grid parameters beyond the phasor Grid's (GRID)
 EMT_GRID = {
     "f_nom": "f_nom", "fault_type": "fault_type", "r_fault": "R_fault", "b_gcp": "B_gcp",
-    "r_p": "R_p", "h": "h",
+    "r_p": "R_p", "x_p": "X_p", "h": "h",
     "u_init_re": "u_init_re", "u_init_im": "u_init_im",
     "ig_init_re": "ig_init_re", "ig_init_im": "ig_init_im",
 }

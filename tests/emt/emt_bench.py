@@ -1,7 +1,7 @@
 """A test bench for the EMT FMUs without the scenario front end: the paper's Case A (EMT.Grid,
 EMT.CollectorNetwork N1, EMT.VSC) wired for the master and started in its phasor steady state.
 
-The steady state is solved here from the same circuit the FMUs integrate (source R + (L || R_p),
+The steady state is solved here from the same circuit the FMUs integrate (source R + (L || (R_p + C_p)),
 GCP capacitance, R-L line, bus and terminal shunt capacitances with their damping resistances,
 R-L transformer) with the converter current at its normal reference in the frame of its
 terminal voltage (u_q = 0).
@@ -27,8 +27,14 @@ Z_LINE_A = 5 * complex(0.1153, 0.3299) / (35.0 ** 2 / 2.0)
 Z_TR_A = complex(0.002, 0.05)
 
 #: the FMU defaults the steady state must agree with (modelica/GridSync/EMT)
-GRID_DEFAULTS = dict(R=0.1, X=0.3, R_p=30.0, B_gcp=0.001, U_pre=1.0)
+GRID_DEFAULTS = dict(R=0.1, X=0.3, R_p=30.0, X_p=300.0, B_gcp=0.001, U_pre=1.0)
 NET_DEFAULTS = dict(Bb=0.001, Bt=0.001, Rdb=5.0, Rdt=5.0)
+
+
+def source_impedance(g: dict) -> complex:
+    """The EMT Grid's source branch at f_nom: R + j X || (R_p - j X_p)."""
+    zd = complex(g["R_p"], -g["X_p"])
+    return g["R"] + 1j * g["X"] * zd / (zd + 1j * g["X"])
 
 
 def shunt(b: float, rd: float) -> complex:
@@ -45,7 +51,7 @@ class CaseA:
     def steady_state(self) -> dict[str, complex | float]:
         g = {**GRID_DEFAULTS, **self.grid}
         n = {**NET_DEFAULTS, **self.net}
-        zs = g["R"] + 1j * g["X"] * g["R_p"] / (g["R_p"] + 1j * g["X"])
+        zs = source_impedance(g)
         zb, zt = Z_LINE_A, Z_TR_A
         ybus, yterm = shunt(n["Bb"], n["Rdb"]), shunt(n["Bt"], n["Rdt"])
         i_dq = complex(self.vsc.get("id_normal", 1.0), self.vsc.get("iq_normal", 0.0))

@@ -11,17 +11,17 @@
    trigger (a 10 ms window cancels 100 Hz); and the estimate still needs a slip of ffc_window.
 
 Case A's true offset in this circuit is a = -Re(Z_sum) (the fault current -j in the PLL frame
-through Z_sum = R + j X || R_p + line + transformer), 5 % is the issue's tolerance.
+through Z_sum = R + j X || (R_p - j X_p) + line + transformer), 5 % is the issue's tolerance.
 """
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from emt_bench import GRID_DEFAULTS, Z_LINE_A, Z_TR_A, CaseA, run
+from emt_bench import GRID_DEFAULTS, Z_LINE_A, Z_TR_A, CaseA, run, source_impedance
 
 G = GRID_DEFAULTS
-Z_SUM = G["R"] + 1j * G["X"] * G["R_p"] / (G["R_p"] + 1j * G["X"]) + Z_LINE_A + Z_TR_A
+Z_SUM = source_impedance(G) + Z_LINE_A + Z_TR_A
 A_TRUE = -Z_SUM.real                                     # -0.1059 (-0.1029 without R_p)
 UNPROTECTED = dict(ffc_t_arm=0.0, ffc_t_avg=5e-6)        # armed at FRT entry, instantaneous dead zone
 AG_FAULT = dict(fault_type=1, R_fault=0.001)

@@ -198,24 +198,28 @@ def test_the_damping_resistances_enter_the_initial_state(emt_fmus):
 
 
 def test_the_source_elements_give_the_scenarios_impedance_at_f_nom():
-    """On the committed EMT Grid (R_p = 30 by default): its source branch is R + (j X || R_p),
-    and the front end chooses R and X so that its impedance at f_nom is the scenario's
-    0.1 + j 0.3 (without that, R_p adds X^2/R_p = 0.003 p.u. of resistance, 3 % of Case A's
-    offset term); the initial state is then that of a source without damping resistance."""
+    """On the committed EMT Grid (R_p = 30 in series with X_p = 300 by default): its source
+    branch is R + (j X || (R_p - j X_p)), and the front end chooses R and X so that its
+    impedance at f_nom is the scenario's 0.1 + j 0.3 (the damper adds X^2 R_p/(R_p^2 + X_p^2)
+    = 3e-5 p.u. of resistance there; with R_p alone, X_p = 0, X^2/R_p = 0.003, 3 % of Case A's
+    offset term); the initial state is then that of a source without damping branch."""
     _, plain = compiled(CASE_A, "grid.parameters.R_p=1e12")
-    _, c = compiled(CASE_A)
-    g = params(c, "grid")
-    z = g["R"] + 1j * g["X"] * 30.0 / (30.0 + 1j * g["X"])
-    assert z == pytest.approx(0.1 + 0.3j, abs=1e-12)
-    assert g["R"] == pytest.approx(0.1 - 0.003, abs=3e-5)      # X^2/R_p to first order
-    for key in ("u_init_re", "u_init_im", "ig_init_re", "ig_init_im"):
-        assert g[key] == pytest.approx(params(plain, "grid")[key], abs=1e-12)
+    for x_p, dr in ((300.0, 0.09 * 30 / (30 ** 2 + 300 ** 2)), (0.0, 0.003)):
+        _, c = compiled(CASE_A, f"grid.parameters.X_p={x_p}")
+        g = params(c, "grid")
+        zd = complex(30.0, -x_p)
+        z = g["R"] + 1j * g["X"] * zd / (zd + 1j * g["X"])
+        assert z == pytest.approx(0.1 + 0.3j, abs=1e-12)
+        assert g["R"] == pytest.approx(0.1 - dr, rel=1e-2)     # X^2 R_p/|Z_d|^2 to first order
+        for key in ("u_init_re", "u_init_im", "ig_init_re", "ig_init_im"):
+            assert g[key] == pytest.approx(params(plain, "grid")[key], abs=1e-12)
 
 
-@pytest.mark.parametrize("r_p, says", [
-    (0.5, "set [grid] parameters.R_p to at least 0.6"),          # R_p || j X tops out at R_p/2
-    (0.7, "raise [grid] parameters.R_p")])                       # it would need R < 0
-def test_a_damping_resistance_that_cannot_give_the_impedance_is_refused(r_p, says):
+@pytest.mark.parametrize("r_p, x_p, says", [
+    (0.5, 0, "it needs R_p/(R_p^2 + X_p^2) <= 1/(2 X) = 1.66667"),   # R_p || j X tops out at R_p/2
+    (0.7, 0, "is below the 0.169722"),                                  # it would need R < 0
+    (0.5, 0.3, "raise [grid] parameters.X_p or R_p")])
+def test_a_damping_branch_that_cannot_give_the_impedance_is_refused(r_p, x_p, says):
     with pytest.raises(UserError, match=r"grid: .*") as exc:
-        compiled(CASE_A, f"grid.parameters.R_p={r_p}")
+        compiled(CASE_A, f"grid.parameters.R_p={r_p}", f"grid.parameters.X_p={x_p}")
     assert says in str(exc.value)
