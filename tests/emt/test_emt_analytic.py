@@ -3,8 +3,8 @@
 The trapezoidal rule is second order and does not damp: its error on a ringing of angular
 frequency w is a frequency shift of (w h)^2/12 relative, i.e. a phase error growing as
 w t (w h)^2/12; the tolerances are that bound (with 20 % margin) plus 1e-6 p.u. of rounding and
-of the rule's error on the aperiodic part. A source step between two samples is seen by the rule
-as a ramp over that step: the references step at its middle.
+of the rule's error on the aperiodic part. A source switched at a sample switches right after it
+(the step that ends there uses the old source): the references step there.
 """
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ def series_rlc_step(t, u, r, x, b):
 ])
 def test_grid_source_step_is_the_series_rlc_closed_form(r, x, b, what):
     """A DC source (df = -f_nom) stepping from 0 to 1 at t_fault into the GCP capacitor through
-    R + j X (R_p so large that the parallel damping carries nothing), no current from the network."""
+    R + j X (R_p so large that the damping branch carries nothing), no current from the network."""
     g = Stepper(FMUS / "EMT_Grid.fmu", dict(
         R=r, X=x, B_gcp=b, R_p=1e12, df=-50.0, U_pre=0.0, U_fault=1.0, t_fault=T_ON, t_clear=1.0,
         u_init_re=0.0, u_init_im=0.0, ig_init_re=0.0, ig_init_im=0.0))
@@ -52,7 +52,7 @@ def test_grid_source_step_is_the_series_rlc_closed_form(r, x, b, what):
         ub.append(bb)
     g.close()
     t = np.array(t)
-    tau = np.clip(t - (T_ON - 0.5 * H), 0, None)
+    tau = np.clip(t - T_ON, 0, None)
     uc_ref, _ = series_rlc_step(tau, 1.0, r, x, b)
     w0 = W_B / math.sqrt(x * b)
     tol = 1e-6 + 1.2 * np.max(np.abs(uc_ref)) * w0 * tau[-1] * (w0 * H) ** 2 / 12
