@@ -116,10 +116,10 @@ def test_late_in_case_as_fault_the_plls_are_still_settling(runs):
 def test_late_in_a_long_ffc_fault_each_domain_sits_at_its_estimates_equilibrium(tmp_path):
     """Case A with the fault held to 1.8 s, so that both compensated PLLs settle. The angle is
     then the equilibrium of -U_g sin(delta) + a = a_hat: the two domains' estimates differ by
-    1.1e-3 p.u. (the EMT source's damping resistance R_p makes its resistance at the slip
-    frequency other than at 50 Hz: the EMT error is 2.5 / 1.0 / 0.33 % at R_p = 10 / 30 / 1000,
-    modelica/README.md), which puts the angles 0.021 rad apart at 20 rad/p.u.; what is left for
-    one estimate is within 0.01 rad (measured 8e-4 with the fault to 2.5 s)."""
+    1.6e-4 p.u., which puts the angles 0.003 rad apart at 20 rad/p.u. (1.1e-3 p.u. and 0.021 rad
+    while the EMT source's damper was R_p alone across its inductance, whose resistance at the
+    slip frequency is not the 50 Hz one, modelica/README.md); the angles agree within 0.01 rad,
+    and so does what is left for one estimate (measured 0.0056 and 0.0024 rad)."""
     out = {}
     for domain in ("emt", "phasor"):
         out[domain] = tmp_path / domain
@@ -132,9 +132,8 @@ def test_late_in_a_long_ffc_fault_each_domain_sits_at_its_estimates_equilibrium(
     print(got)
     assert got["ok"], got
     assert got["u_rel"] < U_REL_TOL
-    assert abs(got["angle_estimates"]) > ANGLE_TOL          # the estimates alone: 0.021 rad
+    assert got["angle"] < ANGLE_TOL
     assert got["angle_same_estimate"] < ANGLE_TOL
-    assert got["angle"] == pytest.approx(abs(got["angle_estimates"]), abs=ANGLE_TOL)
 
 
 def test_case_a_with_an_ag_fault_end_to_end(tmp_path):

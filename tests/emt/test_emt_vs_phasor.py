@@ -64,16 +64,16 @@ def runs(tmp_path_factory):
 
 def test_the_emt_run_starts_in_steady_state(runs):
     """From 20 ms to the fault within 1e-4 Hz of 50 Hz (the models' steady state up to
-    round-off). In the first 20 ms the EMT Grid's first steps move the grid-connection point's
-    voltage by about 1e-3 p.u. from the phasor state it starts from (driven alone by the steady
-    current it settles 2.3e-3 p.u. away, a quarter of it at h = 2.5 us: a discretisation
-    difference of its source branch, O(h^2)) and the PLL follows with up to 0.15 Hz; the bound
-    0.2 Hz holds that transient to what it is now."""
+    round-off, measured 2e-5 Hz). In the first 20 ms the PLL moves by 1.2e-3 Hz (it moved by
+    0.15 Hz while the grid held the network current of the step's end over the step: the
+    coupled scheme's steady state was that half-step lead away from the circuit's, and the
+    grid-connection point rang from the start; modelica/README.md, EMT integration); the bound
+    0.01 Hz holds the start to what it is now."""
     df = runs["emt"]
     pre = df[df["time"] < 0.2]
     settled = pre[pre["time"] >= 0.02]
     assert np.max(np.abs(settled["vsc1.f_pll"] - F_NOM)) < 1e-4
-    assert np.max(np.abs(pre["vsc1.f_pll"] - F_NOM)) < 0.2
+    assert np.max(np.abs(pre["vsc1.f_pll"] - F_NOM)) < 0.01
 
 
 def _window_end(window: str) -> float:
