@@ -62,6 +62,54 @@ def test_grid_source_step_is_the_series_rlc_closed_form(r, x, b, what):
     assert np.max(np.abs(uc_ref)) > 100 * tol   # the response is there to compare
 
 
+def damped_source_step(t, r, x, b, r_p, x_p):
+    """GCP voltage of phase a after a DC source step of 1 at t = 0 (at rest) into B_gcp through
+    R + (L || (R_p + C_p)): exp of the augmented state matrix of [iL, vCp, u, E] (exact), and
+    the damping ratio of its oscillatory mode."""
+    el, cp, cg = x / W_B, 1 / (W_B * x_p), b / W_B
+    k = 1 / (r_p * (1 + r / r_p))          # the damper current per volt of E - R iL - u - vCp
+    a = np.zeros((4, 4))
+    # id = k (E - R iL - u - vCp); L diL/dt = E - R (iL + id) - u; Cp dvCp/dt = id; Cg du/dt = iL + id
+    for col in range(4):
+        e = np.zeros(4)
+        e[col] = 1.0
+        il, vcp, u, src = e
+        i_d = k * (src - r * il - u - vcp)
+        a[:, col] = [(src - r * (il + i_d) - u) / el, i_d / cp, (il + i_d) / cg, 0.0]
+    x0 = np.array([0.0, 0.0, 0.0, 1.0])
+    u = np.array([(expm(a * tk) @ x0)[2] for tk in t])
+    lam = [z for z in np.linalg.eigvals(a[:3, :3]) if z.imag > 1]
+    return u, -lam[0].real / abs(lam[0]), abs(lam[0].imag)
+
+
+def test_the_damping_branch_damps_the_source_resonance():
+    """The default source R = 0.1, X = 0.3 behind B_gcp = 0.001 (2.9 kHz) with the damping branch
+    R_p = 30 in series with X_p = 300 at 50 Hz, stepped on at T_ON: the FMU follows the exact
+    response (the trapezoidal rule's frequency shift bound as above), whose mode is damped at a
+    ratio of 0.30 (0.29 with R_p alone across the inductance, 0.003 from R alone): 5 ms on, the
+    ringing is 1e-10 of its first swing (0.84 without the branch)."""
+    r, x, b, r_p, x_p = 0.1, 0.3, 0.001, 30.0, 300.0
+    g = Stepper(FMUS / "EMT_Grid.fmu", dict(
+        R=r, X=x, B_gcp=b, R_p=r_p, X_p=x_p, df=-50.0, U_pre=0.0, U_fault=1.0, t_fault=T_ON,
+        t_clear=1.0, u_init_re=0.0, u_init_im=0.0, ig_init_re=0.0, ig_init_im=0.0))
+    t, ua = [], []
+    for _ in range(int(round(0.01 / H))):
+        g.step()
+        t.append(g.t)
+        ua.append(g.get("u_a")[0])
+    g.close()
+    t, ua = np.array(t), np.array(ua)
+    tau = np.clip(t - T_ON, 0, None)
+    ref, zeta, w0 = damped_source_step(tau, r, x, b, r_p, x_p)
+    tol = 1e-6 + 1.2 * np.max(np.abs(ref)) * w0 * tau[-1] * (w0 * H) ** 2 / 12
+    assert np.max(np.abs(ua - ref)) < tol
+    assert zeta > 0.2
+    swing = np.abs(ref - ref[-1])
+    assert np.max(swing[tau > 5e-3]) < 1e-3 * np.max(swing[tau > 0])
+    _, zeta_r, _ = damped_source_step(tau[:2], r, x, b, 1e12, x_p)
+    assert zeta_r < 0.01                   # without the branch: R alone
+
+
 def network_free_ringing_reference(t, rb, xb, bb, rt, xt, bt, v0):
     """States [ib, vb, it, vt] of the one-bus network with the GCP grounded and no converter
     current, from the bus and terminal at v0 and no current: exp(A t) x0 (exact)."""
