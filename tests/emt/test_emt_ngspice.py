@@ -155,19 +155,22 @@ def current_zero_opening(t: np.ndarray, v_ga: np.ndarray, h: float) -> float:
     return ts[k]
 
 
-def run_ngspice(s: dict, fault: bool, tmp_path, h: float) -> tuple[np.ndarray, np.ndarray]:
+def run_ngspice(s: dict, fault: bool, tmp_path, h: float) -> tuple[np.ndarray, np.ndarray, float | None]:
+    """ngspice's voltages and, with the fault, the instant its pole opened."""
     if not fault:
-        return ngspice(s, None, tmp_path, h)
+        return (*ngspice(s, None, tmp_path, h), None)
     t, v = ngspice(s, (T_FAULT, 2 * T_END), tmp_path, h)          # the fault held: its current
-    return ngspice(s, (T_FAULT, current_zero_opening(t, v[:, 0], h)), tmp_path, h)
+    t_open = current_zero_opening(t, v[:, 0], h)
+    return (*ngspice(s, (T_FAULT, t_open), tmp_path, h), t_open)
 
 
 def compared(fault: bool, h: float, tmp_path):
+    """The FMUs' samples, ngspice's voltages at them, and the pole's opening instant."""
     s = steady_state()
     t_f, v_f = run_fmus(s, fault, h)
-    t_s, v_s = run_ngspice(s, fault, tmp_path, h)
+    t_s, v_s, t_open = run_ngspice(s, fault, tmp_path, h)
     ref = np.column_stack([np.interp(t_f, t_s, v_s[:, j]) for j in range(v_s.shape[1])])
-    return t_f, v_f, ref
+    return t_f, v_f, ref, t_open
 
 
 def worst(err: np.ndarray, t: np.ndarray, where: np.ndarray) -> str:
@@ -176,17 +179,10 @@ def worst(err: np.ndarray, t: np.ndarray, where: np.ndarray) -> str:
             "(gcp, bus, terminal per phase)")
 
 
-def opening(t: np.ndarray, ref: np.ndarray) -> float:
-    """The first sample after T_CLEAR with phase a's GCP voltage (its pole's current) off zero
-    by more than R_fault's share: the pole opened at the sample before."""
-    k = np.argmax((t > T_CLEAR) & (np.abs(np.diff(ref[:, 0], prepend=0.0)) > 5e-3))
-    return t[k - 1]
-
-
 @pytest.mark.parametrize("fault", [False, True], ids=["balanced", "ag"])
 def test_network_and_grid_match_ngspice(fault, tmp_path):
     h = 5e-6
-    t, v, ref = compared(fault, h, tmp_path)
+    t, v, ref, t_open = compared(fault, h, tmp_path)
     err = np.abs(v - ref)
     outside = np.ones(len(t), dtype=bool)
     if fault:
@@ -198,7 +194,6 @@ def test_network_and_grid_match_ngspice(fault, tmp_path):
         inception = (t > T_FAULT) & (t < T_FAULT + 1e-3)
         outside &= ~inception
         # the clearance: the first three samples after the pole opened take the kink a step late
-        t_open = opening(t, ref)
         assert T_CLEAR < t_open < T_CLEAR + 0.01 + h          # at current zero, within half a cycle
         kink = (t > t_open) & (t < t_open + 3.5 * h)
         assert err[kink].max() < 10 * TOL, worst(err, t, kink)
@@ -212,7 +207,7 @@ def test_the_difference_converges_with_the_step(tmp_path):
     """At h = 1 us the ag fault is within 1e-3 at every sample but the 0.3 ms after the
     inception's jump (the network sees it a step late, whatever the step)."""
     h = 1e-6
-    t, v, ref = compared(True, h, tmp_path)
+    t, v, ref, _ = compared(True, h, tmp_path)
     err = np.abs(v - ref)
     outside = ~((t > T_FAULT) & (t < T_FAULT + 0.3e-3))
     assert err[outside].max() < TOL, worst(err, t, outside)
