@@ -150,7 +150,16 @@ class While:
     body: tuple["Stmt", ...]
 
 
-Stmt = Union[Assign, Reinit, Assert, If, For, While]
+@dataclass(frozen=True)
+class MultiAssign:
+    """``(a, , c) := f(x, y)``: the outputs of a user function, in order, to the targets
+    (None: that output is not used). The arguments are read before any target is set."""
+    targets: tuple[str | None, ...]
+    func: str
+    args: tuple[Expr, ...]
+
+
+Stmt = Union[Assign, MultiAssign, Reinit, Assert, If, For, While]
 
 # ----------------------------------------------------------------------------
 # The model

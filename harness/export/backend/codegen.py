@@ -5,8 +5,8 @@ import re
 from collections import Counter
 
 from harness.export.ir import (AlgorithmBlock, Assert, Assign, Binary, Block, Call, Const,
-                               Equation, Expr, FlatModel, Function, IfExpr, IndexedRef, Initial, Pre, Ref,
-                               Reinit, Sample, Stmt, Time, Unary)
+                               Equation, Expr, FlatModel, Function, IfExpr, IndexedRef, Initial,
+                               MultiAssign, Pre, Ref, Reinit, Sample, Stmt, Time, Unary)
 
 from .c_syntax import ARRAYS, BINARY_C, BUILTIN_C, C_TYPES, c_number, c_string
 from .c_syntax import comment as _comment
@@ -15,6 +15,11 @@ from .derivatives import Differentiator
 from .variables import ModelError, VariableTable
 
 GUID_PLACEHOLDER = "@GUID@"
+
+
+def multi_temp(k: int) -> str:
+    """The C temporary of output k of a multiple-output call."""
+    return f"mo_{k}"
 
 
 class _Scope:
@@ -117,7 +122,8 @@ class _Gen:
                 raise ModelError(f"{s.where}: call of unknown function {e.func!r}")
             if len(args) != len(f.inputs):
                 raise ModelError(f"{s.where}: {f.name}() takes {len(f.inputs)} argument(s), got {len(args)}")
-            return f"fn_{c_ident(f.name)}({', '.join(['m'] + args)})"
+            # the value of a call is its first output; the others are not wanted here
+            return f"fn_{c_ident(f.name)}({', '.join(['m'] + args + ['NULL'] * (len(f.outputs) - 1))})"
         if isinstance(e, IfExpr):
             return f"({self.expr(e.cond, s)} ? {self.expr(e.then, s)} : {self.expr(e.else_, s)})"
         if isinstance(e, Sample):
@@ -170,6 +176,8 @@ class _Gen:
                                          f"{st.target!r}")
                     return [ind + self.assign(lvalue, type_, value) + f"  /* {_comment(st.target)} */"]
             return [ind + self.assign(lvalue, type_, value)]
+        if isinstance(st, MultiAssign):
+            return self.multi_assign(st, s, ind)
         if isinstance(st, Reinit):
             if s.function is not None:
                 raise ModelError(f"{s.where}: reinit() is not available inside a function")
@@ -186,6 +194,35 @@ class _Gen:
         if flow is not None:
             return flow
         raise ModelError(f"{s.where}: unknown statement {st!r}")
+
+    def multi_assign(self, st: MultiAssign, s: _Scope, ind: str) -> list[str]:
+        """The call into temporaries (the arguments may read the targets), then the targets."""
+        f = self.functions.get(st.func)
+        if f is None:
+            raise ModelError(f"{s.where}: call of unknown function {st.func!r}")
+        if len(st.args) != len(f.inputs) or len(st.targets) > len(f.outputs):
+            raise ModelError(f"{s.where}: ({', '.join(map(str, st.targets))}) := {f.name}(...) "
+                             f"does not match its {len(f.inputs)} inputs and {len(f.outputs)} outputs")
+        args = [self.expr(a, s) for a in st.args]
+        outs = ["&" + multi_temp(k) if k < len(st.targets) and st.targets[k] is not None else "NULL"
+                for k in range(1, len(f.outputs))]
+        lines = [f"{ind}{{"]
+        for k, (t, (_, type_)) in enumerate(zip(st.targets, f.outputs)):
+            if t is not None:
+                lines.append(f"{ind}    {C_TYPES[type_]} {multi_temp(k)};")
+        call = f"fn_{c_ident(f.name)}({', '.join(['m'] + args + outs)})"
+        lines.append(f"{ind}    {multi_temp(0)} = {call};" if st.targets[0] is not None
+                     else f"{ind}    (void){call};")
+        for k, t in enumerate(st.targets):
+            if t is None:
+                continue
+            lvalue, type_ = s.target(t)
+            if s.function is None and s.var(t).var.causality in ("parameter", "input"):
+                raise ModelError(f"{s.where}: assignment to {s.var(t).var.causality} {t!r}")
+            note = f"  /* {_comment(t)} */" if s.function is None else ""
+            lines.append(f"{ind}    {self.assign(lvalue, type_, multi_temp(k))}{note}")
+        lines.append(f"{ind}}}")
+        return lines
 
     def block(self, b: Block, s: _Scope, ind: str) -> list[str]:
         return [line for part in self.block_parts(b, s, ind) for line in part]
@@ -225,7 +262,9 @@ class _Gen:
         if not f.outputs:
             raise ModelError(f"function {f.name}: needs at least one output")
         ret_type = C_TYPES[f.outputs[0][1]]
-        params = ", ".join(["gs_model *m"] + [f"{C_TYPES[t]} v_{c_ident(n)}" for n, t in f.inputs])
+        # the outputs after the first through pointers (NULL: not wanted)
+        params = ", ".join(["gs_model *m"] + [f"{C_TYPES[t]} v_{c_ident(n)}" for n, t in f.inputs]
+                           + [f"{C_TYPES[t]} *o_{c_ident(n)}" for n, t in f.outputs[1:]])
         proto = f"static {ret_type} fn_{c_ident(f.name)}({params})"
         body = [proto, "{"]
         for name, type_ in f.outputs:
@@ -237,6 +276,8 @@ class _Gen:
                 body.append(f"    {C_TYPES[type_]} v_{c_ident(name)} = 0;")
         body.append("    (void)m;")
         body += self.stmts(f.body, s, "    ")
+        for name, _ in f.outputs[1:]:
+            body.append(f"    if (o_{c_ident(name)}) *o_{c_ident(name)} = v_{c_ident(name)};")
         body += [f"    return v_{c_ident(f.outputs[0][0])};", "}", ""]
         return proto + ";", body
 
@@ -403,14 +444,18 @@ def generate_model_c(model: FlatModel, table: VariableTable, guid: str = GUID_PL
     # functions: prototypes first (they may call each other)
     bodies: list[str] = []
     dg = Differentiator(g)
+    derivative_functions: dict[str, tuple[str, str]] = {}
     for f in model.functions:
         proto, body = g.function(f)
         out.append(proto)
         bodies += body
-        if f.outputs and f.outputs[0][1] == "Real":
+        if any(t == "Real" for _, t in f.outputs):
             dproto, dbody = dg.function(f, lambda fn: _Scope(table, model, fn))
+            # one element each, left out below if no derivative code calls it
+            name = f"fnd_{c_ident(f.name)}"
+            derivative_functions[name] = (dproto, "\n".join(dbody))
             out.append(dproto)
-            bodies += dbody
+            bodies.append(derivative_functions[name][1])
     if model.functions:
         out.append("")
     out += bodies
@@ -557,9 +602,34 @@ def generate_model_c(model: FlatModel, table: VariableTable, guid: str = GUID_PL
     fn("gs_model_when", "when-branches whose condition became true (first one per clause)", whens)
     if model.zero_crossings or model.pre_continuous:
         out += _relations(g, scope, model)
+    out = _without_unused(out, deferred, derivative_functions)
     if not deferred:
         return "\n".join(out)
     return "\n".join(_two_units(out, deferred, shared=bool(model.functions)))
+
+
+def _without_unused(out: list[str], deferred: list[list[str]],
+                    derivative_functions: dict[str, tuple[str, str]]) -> list[str]:
+    """`out` without the derivative functions nothing calls (a function used only in
+    when-branches or by its first output where that is not Real): an unused static function
+    is a compiler warning."""
+    if not derivative_functions:
+        return out
+    own = {body for _, body in derivative_functions.values()}
+    text = "\n".join(line for line in out if line not in own) + \
+        "\n".join(line for part in deferred for line in part)
+    used: set[str] = set()
+    todo = [n for n in derivative_functions if n + "(" in text.replace(derivative_functions[n][0], "")]
+    while todo:
+        n = todo.pop()
+        if n in used:
+            continue
+        used.add(n)
+        body = derivative_functions[n][1]
+        todo += [k for k in derivative_functions if k not in used and k + "(" in body.replace(
+            derivative_functions[k][0], "") and k != n]
+    dropped = {x for n, pair in derivative_functions.items() if n not in used for x in pair}
+    return [line for line in out if line not in dropped]
 
 
 def _guarded_when_parts(g: "_Gen", scope: _Scope, model: FlatModel) -> list[list[str]]:

@@ -11,8 +11,8 @@ built-ins (``floor``, ``sign``, ...) have derivative 0 between their jumps.
 from __future__ import annotations
 
 from harness.export.ir import (AlgorithmBlock, Assert, Assign, Binary, Call, Const, Equation, Expr,
-                               Function, IfExpr, IndexedRef, Initial, Pre, Ref, Reinit, Sample, Stmt, Time,
-                               Unary)
+                               Function, IfExpr, IndexedRef, Initial, MultiAssign, Pre, Ref, Reinit, Sample,
+                               Stmt, Time, Unary)
 
 from .c_syntax import ARRAYS, BUILTIN_C, C_TYPES
 from .c_syntax import comment as _comment
@@ -167,7 +167,8 @@ class Differentiator:
         if fn.outputs[0][1] != "Real" or all(d == ZERO for d in ds):
             return ZERO
         args = [val(a, s) for a in e.args]
-        return f"fnd_{c_ident(fn.name)}({', '.join(['m'] + args + ds)})"
+        rest = ["NULL"] * (len(fn.outputs) - 1)
+        return f"fnd_{c_ident(fn.name)}({', '.join(['m'] + args + ds + rest)})"
 
     # ---- statements: the derivative line before the value line (both read the old values) ----
 
@@ -193,6 +194,8 @@ class Differentiator:
                 if d != ZERO:
                     lines.append(f"{ind}{d} = {self.expr(st.value, s)};")
             return lines + g.stmt(st, s, ind)
+        if isinstance(st, MultiAssign):
+            return self.multi_assign(st, s, ind) + g.stmt(st, s, ind)
         if isinstance(st, (Assert, Reinit)):
             return []        # checked by the value pass; nothing to differentiate
         # the value code's control flow, with the derivative bodies spliced in
@@ -200,6 +203,37 @@ class Differentiator:
         if flow is not None:
             return flow
         raise ModelError(f"{s.where}: unknown statement {st!r}")
+
+    def _target_dref(self, name: str, s) -> str:
+        if s.function is not None:
+            return f"d_{c_ident(name)}" if s.locals.get(name, ("Real", 0))[0] == "Real" else ZERO
+        return self.dref(name, s)
+
+    def multi_assign(self, st: MultiAssign, s, ind: str) -> list[str]:
+        """The derivatives of the targets of ``(a, b) := f(x)``, before its value line."""
+        g = self.gen
+        fn = g.functions.get(st.func)
+        if fn is None:
+            raise ModelError(f"{s.where}: call of unknown function {st.func!r}")
+        drefs = [None if t is None else
+                 self._target_dref(t, s) if fn.outputs[k][1] == "Real" else ZERO
+                 for k, t in enumerate(st.targets)]
+        # a target of a non-Real output has derivative 0
+        zero = [f"{ind}{d} = 0.0;" for k, d in enumerate(drefs)
+                if d == ZERO and st.targets[k] is not None and self._target_dref(st.targets[k], s) != ZERO]
+        if all(d in (None, ZERO) for d in drefs):
+            return zero
+        ds = [self.expr(a, s) for a in st.args]
+        if all(d == ZERO for d in ds):
+            return zero + [f"{ind}{d} = 0.0;" for d in drefs if d not in (None, ZERO)]
+        args = [g.expr(a, s) for a in st.args]
+        wanted = [k for k, d in enumerate(drefs) if d not in (None, ZERO)]
+        outs = [f"&md_{k}" if k in wanted else "NULL" for k in range(1, len(fn.outputs))]
+        lines = [f"{ind}{{"] + [f"{ind}    double md_{k} = 0.0;" for k in wanted if k > 0]
+        call = f"fnd_{c_ident(fn.name)}({', '.join(['m'] + args + ds + outs)})"
+        lines.append(f"{ind}    {drefs[0]} = {call};" if 0 in wanted else f"{ind}    (void){call};")
+        lines += [f"{ind}    {drefs[k]} = md_{k};" for k in wanted if k > 0]
+        return zero + lines + [f"{ind}}}"]
 
     def block(self, b, s, ind: str) -> list[str]:
         return [line for part in self.block_parts(b, s, ind) for line in part]
@@ -259,10 +293,12 @@ class Differentiator:
     # ---- functions ----
 
     def function(self, f: Function, scope_factory) -> tuple[str, list[str]]:
-        """`fnd_<name>(m, inputs..., d_inputs...)`: d/dt of the first output."""
+        """`fnd_<name>(m, inputs..., d_inputs..., od_outputs...)`: d/dt of the first output,
+        of the others through the pointers (NULL: not wanted)."""
         s = scope_factory(f)
         params = ["gs_model *m"] + [f"{C_TYPES[t]} v_{c_ident(n)}" for n, t in f.inputs] + \
-                 [f"double d_{c_ident(n)}" for n, _ in f.inputs]
+                 [f"double d_{c_ident(n)}" for n, _ in f.inputs] + \
+                 [f"double *od_{c_ident(n)}" for n, _ in f.outputs[1:]]
         proto = f"static double fnd_{c_ident(f.name)}({', '.join(params)})"
         body = [proto, "{"]
         for name, type_ in f.outputs:
@@ -279,6 +315,10 @@ class Differentiator:
         body += [f"    (void)d_{c_ident(n)};" for n, _ in f.inputs]
         body += [f"    (void)v_{c_ident(n)}; (void)d_{c_ident(n)};" for n, _, _ in f.locals]
         body += [f"    (void)d_{c_ident(n)};" for n, _ in f.outputs[1:]]
+        if len(f.outputs) > 1:
+            body += [f"    (void)v_{c_ident(n)};" for n, _ in f.outputs]
         body += self.stmts(f.body, s, "    ")
+        for n, _ in f.outputs[1:]:
+            body.append(f"    if (od_{c_ident(n)}) *od_{c_ident(n)} = d_{c_ident(n)};")
         body += [f"    return d_{c_ident(f.outputs[0][0])};", "}", ""]
         return proto + ";", body

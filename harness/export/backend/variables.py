@@ -10,7 +10,7 @@ from collections import Counter
 from dataclasses import dataclass
 
 from harness.errors import UserError
-from harness.export.ir import (AlgorithmBlock, Assign, Block, FlatModel, For, If, Reinit, Stmt,
+from harness.export.ir import (AlgorithmBlock, Assign, Block, FlatModel, For, If, MultiAssign, Reinit, Stmt,
                                Variable, While)
 
 MAX_STEP_NAME = "maxInternalStep"
@@ -57,6 +57,8 @@ def _assigned_in(stmts: tuple[Stmt, ...], out: set[str], reinits: set[str]) -> N
     for s in stmts:
         if isinstance(s, Assign):
             out.add(s.target)
+        elif isinstance(s, MultiAssign):
+            out.update(t for t in s.targets if t is not None)
         elif isinstance(s, Reinit):
             reinits.add(s.state)
         elif isinstance(s, If):

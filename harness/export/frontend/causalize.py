@@ -113,6 +113,9 @@ def stmt_reads(statements, pre: bool = False) -> set[str]:
             refs(st.value, out, pre)
             if getattr(st, "index", None) is not None:
                 refs(st.index, out, pre)
+        elif isinstance(st, ir.MultiAssign):
+            for a in st.args:
+                refs(a, out, pre)
         elif isinstance(st, ir.Assert):
             refs(st.cond, out, pre)
         elif isinstance(st, ir.If):

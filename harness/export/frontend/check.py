@@ -198,10 +198,6 @@ class _Checker(ModelicaListener):
     def enterStatement_return(self, ctx):  # noqa: N802
         self._fail(ctx, "'return' is not supported; use if-statements")
 
-    def enterStatement_component_function(self, ctx):  # noqa: N802
-        self._fail(ctx, "calls with several outputs '(a, b) := f(...)' are not "
-                        "supported; use functions with one output")
-
     def enterSubscript(self, ctx):  # noqa: N802
         if ctx.getText() == ":" and not self.annotation_depth:
             self._fail(ctx, "':' (slices and unsized dimensions) is not supported; "
@@ -224,7 +220,9 @@ class _Checker(ModelicaListener):
     def enterPrimary_output_expression_list(self, ctx):  # noqa: N802
         if len(ctx.output_expression_list().expression()) != 1 or \
                 ctx.output_expression_list().getChildCount() != 1:
-            self._fail(ctx, "tuple expressions are not supported")
+            self._fail(ctx, "tuple expressions are not supported; the outputs of a "
+                            "function with several outputs are assigned by the statement "
+                            "'(a, b) := f(x);' in an algorithm section")
 
 
 def check_parse_tree(fname: str, parse_tree) -> None:

@@ -28,6 +28,14 @@ def algorithm_reads(statements) -> dict[str, set[str]]:
             if isinstance(st, ir.Assign):
                 state[st.target] = expr_deps(st.value, state, control) | \
                     (state.get(st.target, set()) if st.index is not None else set())
+            elif isinstance(st, ir.MultiAssign):
+                # every output of the call may depend on every argument
+                d = set(control)
+                for a in st.args:
+                    d |= expr_deps(a, state, ())
+                for t in st.targets:
+                    if t is not None:
+                        state[t] = set(d)
             elif isinstance(st, ir.If):
                 cond_control = set(control)
                 results = []

@@ -243,6 +243,41 @@ class StatementConverter:
         if name not in self.assigned:
             self.assigned.append(name)
 
+    def _multi_assign(self, st, scope: Scope, c: Converter, pos) -> ir.MultiAssign:
+        """``(a, , c) := f(x);``: the outputs of the user function f to the targets."""
+        e = st.right
+        fname = str(e.operator) if isinstance(e, ast.Expression) else None
+        if fname not in scope.functions:
+            fail(pos, "the right-hand side of '(a, b) := ...' must be a call of a user "
+                      "function with that many outputs")
+        cname, ninputs = scope.functions[fname]
+        n_out = len(scope.function_outputs.get(fname, ()))
+        if len(st.left) > n_out:
+            fail(pos, f"function {fname} has {n_out} output(s), but {len(st.left)} "
+                      "targets are given")
+        if len(e.operands) != ninputs:
+            fail(pos, f"function {fname} takes {ninputs} argument(s), got "
+                      f"{len(e.operands)} (positional arguments only, no defaults)")
+        args = tuple(c.scalar(a) for a in e.operands)
+        targets = []
+        for t in st.left:
+            if t is None:
+                targets.append(None)
+                continue
+            r = c.conv(t)
+            if not isinstance(r, ir.Ref):
+                fail(pos, f"cannot assign to '{_show(t)}' in '(a, b) := f(x)': the "
+                          "targets must be scalar variables")
+            if r.name in targets:
+                fail(pos, f"'{r.name}' is assigned twice in one '(a, b) := f(x)'")
+            targets.append(r.name)
+        for a in args:
+            self._note_reads(a)
+        for t in targets:
+            if t is not None:
+                self._note_assign(t)
+        return ir.MultiAssign(tuple(targets), cname, args)
+
     def statement(self, st, scope: Scope) -> list:
         pos = pos_of(st)
         c = Converter(scope, pos)
@@ -256,8 +291,10 @@ class StatementConverter:
                         return []
                     self._note_reads(a.cond)
                     return [a]
-                fail(pos, "only single assignments 'v := expr;' (and assert) are "
-                          "supported as statements")
+                if st.left:
+                    return [self._multi_assign(st, scope, c, pos)]
+                fail(pos, "only assignments 'v := expr;', '(a, b) := f(x);' and assert "
+                          "are supported as statements")
             target = c.conv(st.left[0])
             value = c.conv(st.right)
             if isinstance(target, list) != isinstance(value, list):

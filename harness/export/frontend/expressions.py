@@ -54,6 +54,8 @@ class Scope:
     resolve_constant: Callable[[str], object]
     #: Modelica function name -> (C name, number of inputs)
     functions: dict[str, tuple[str, int]] = field(default_factory=dict)
+    #: Modelica function name -> the types of its outputs, in order
+    function_outputs: dict[str, tuple[str, ...]] = field(default_factory=dict)
     samples: dict[tuple, ir.Sample] = field(default_factory=dict)
     states: set[str] = field(default_factory=set)
     env: dict[str, int] = field(default_factory=dict)

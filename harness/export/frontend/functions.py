@@ -24,6 +24,11 @@ def n_inputs(c: ast.Class) -> int:
     return len(_io(c, "input"))
 
 
+def output_types(c: ast.Class) -> tuple[str, ...]:
+    return tuple(s.type.name if isinstance(s.type, ast.ComponentRef) else str(s.type)
+                 for s in _io(c, "output"))
+
+
 def convert(name: str, c: ast.Class, model_scope: Scope, pos=None) -> ir.Function:
     """``pos``: the function's declaration (the flat class pymoca returns has none)."""
     pos = pos or pos_of(c)
@@ -31,7 +36,8 @@ def convert(name: str, c: ast.Class, model_scope: Scope, pos=None) -> ir.Functio
     func_locals: dict[str, tuple[str, int]] = {}
     scope = Scope(decls={}, values=model_scope.values,
                   resolve_constant=model_scope.resolve_constant,
-                  functions=model_scope.functions, func_locals=func_locals)
+                  functions=model_scope.functions,
+                  function_outputs=model_scope.function_outputs, func_locals=func_locals)
     for s in c.symbols.values():
         t = s.type.name if isinstance(s.type, ast.ComponentRef) else str(s.type)
         spos = pos_of(s) or pos
@@ -97,6 +103,10 @@ def _calls(stmts, out: set[str]):
             expr(st.value)
             if st.index is not None:
                 expr(st.index)
+        elif isinstance(st, ir.MultiAssign):
+            out.add(st.func)
+            for a in st.args:
+                expr(a)
         elif isinstance(st, ir.If):
             for c, body in st.branches:
                 expr(c)

@@ -113,6 +113,8 @@ class Builder:
                             resolve_constant=lambda n: self.consts.value(n))
         self._scope.functions = {name: (fn.c_name(name), fn.n_inputs(c))
                                  for name, c in self.flat_functions.items()}
+        self._scope.function_outputs = {name: fn.output_types(c)
+                                        for name, c in self.flat_functions.items()}
         self._structural()
         for name in self.decls:
             self._ensure_size(name)

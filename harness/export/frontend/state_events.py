@@ -42,6 +42,9 @@ def _statement_relations(statements, out: list, no_event: dict) -> None:
     for st in statements:
         if isinstance(st, ir.Assign):
             _relations(st.value, out, no_event)
+        elif isinstance(st, ir.MultiAssign):
+            for a in st.args:
+                _relations(a, out, no_event)
         elif isinstance(st, ir.If):
             for cond, body in st.branches:
                 _relations(cond, out, no_event)
