@@ -259,7 +259,8 @@ def _check_ports(report, role, inputs, outputs, optional, mapped, variables, dep
                         ": the contract's i0 depends on the converter currents only, else the "
                         "grid and the network form an algebraic loop")
     if role == "converter" and not report.misfits and not any(deps.get(mapped[c]) for c in outputs):
-        report.ok("i_re, i_im depend on no input (no algebraic loop with the network)")
+        report.ok(f"{', '.join(outputs)} depend on no input (no algebraic loop with the "
+                  "network)")
 
 
 def _check_parameters(report, role, ports, variables) -> None:

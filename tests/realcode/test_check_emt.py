@@ -60,7 +60,11 @@ def test_check_takes_the_ports_from_the_fmus_wrap_map(gfl_fmu, capsys):
 
 def test_check_passes_the_emt_reference_vsc(capsys):
     assert main(["check", str(ROOT / "fmus" / "EMT_VSC.fmu"), "--role", "converter"]) == 0
-    assert "fits the converter role" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "fits the converter role" in out
+    # the feedthrough line names the EMT contract's current ports, not the phasor ones
+    assert "i_a, i_b, i_c depend on no input" in out
+    assert "i_re" not in out
 
 
 @pytest.mark.parametrize("case", list(WRONG))
