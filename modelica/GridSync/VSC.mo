@@ -45,14 +45,14 @@ model VSC "Grid-following converter: SRF-PLL, first-order current control, sampl
   output Real ffc_on "1 while the FFC-PLL feed-forward is applied, else 0";
 protected
   constant Real pi = 3.14159265358979323846;
+  // the rating of Control.priorityCurrent and Control.remainingCurrent, written out: parameter
+  // bindings are evaluated at export and cannot call functions
   parameter Real id_n(unit = "1") = max(-I_max, min(I_max, id_normal)) "Active current reference in normal operation after the rating (active priority)";
   parameter Real iq_n(unit = "1") = max(-sqrt(max(I_max*I_max - id_n*id_n, 0.0)), min(sqrt(max(I_max*I_max - id_n*id_n, 0.0)), iq_normal)) "Reactive current reference in normal operation after the rating";
   Real x(unit = "rad/s") "PLL integrator";
   Real w(unit = "rad/s") "PLL frequency deviation w_b*dw";
-  Real uq_pll "PLL input: u_q minus the FFC feed-forward (p.u.)";
+  Real uq_i "PLL integrator input: u_q minus the FFC feed-forward, 0 while frozen (p.u.)";
   Real lag "exp(-(time - t_s)/Tc): what is left of the current step since the last sample";
-  Boolean freeze_i "PLL integrator frozen";
-  Boolean freeze_p "PLL proportional path removed (frequency held)";
   // sampled controller
   discrete Real id_ref(unit = "1") "Active current reference (p.u.)";
   discrete Real iq_ref(unit = "1") "Reactive current reference (p.u.)";
@@ -64,13 +64,7 @@ protected
   discrete Real t_rec(unit = "s", start = 0) "Time u_mag rose above u_frt_exit";
   discrete Real t_frt(unit = "s", start = 0) "Time fault ride-through started";
   discrete Real df_abs(unit = "Hz", start = 0) "|f_pll - f_nom| at the sample";
-  discrete Real iq_flt(unit = "1", start = 0) "Fault reactive current before the method and the rating (p.u.)";
-  discrete Real i_f(unit = "1", start = 0) "Method 3: fault current magnitude (p.u.)";
   discrete Real id_add(unit = "1", start = 0) "Method 4: active current raise (p.u.)";
-  discrete Real id0(unit = "1", start = 0) "Fault active current before the rating (p.u.)";
-  discrete Real iq0(unit = "1", start = 0) "Fault reactive current before the rating (p.u.)";
-  discrete Real iqf(unit = "1", start = 0) "Fault reactive current after the rating (p.u.)";
-  discrete Real idf(unit = "1", start = 0) "Fault active current after the rating (p.u.)";
   Boolean ffc_start(start = false) "Method 5: tracking starts at this sample";
   Boolean ffc_track(start = false) "Method 5: tracking the extrema of u_q";
   Boolean ffc_done(start = false) "Method 5: the slip window is complete at this sample";
@@ -94,12 +88,8 @@ equation
   u_d = u_re*cos(delta) + u_im*sin(delta);
   u_q = -u_re*sin(delta) + u_im*cos(delta);
   u_mag = sqrt(u_re*u_re + u_im*u_im);
-  // SRF-PLL with the synchronization methods' modifications
-  uq_pll = u_q - (if ffc_active then a_est else 0.0);
-  freeze_i = in_frt and (sync_method == 1 or sync_method == 2);
-  freeze_p = in_frt and sync_method == 1;
-  w = if freeze_p then x else kp*uq_pll + x;
-  der(x) = if freeze_i then 0.0 else ki*uq_pll;
+  // SRF-PLL integrated by the solver (the modifications of the methods: Control.pllInput)
+  der(x) = ki*uq_i;
   der(delta) = w;
   f_pll = f_nom + w/(2*pi);
   // FFC-PLL: reset the PI integrator when the feed-forward switches on
@@ -117,38 +107,30 @@ equation
   frt = if in_frt then 1.0 else 0.0;
   ffc_on = if ffc_active then 1.0 else 0.0;
   a_hat = a_est;
-  // sampled controller
+algorithm
+  (w, uq_i) := Control.pllInput(sync_method, in_frt, ffc_active, a_est, u_q, x, kp);
+algorithm
+  // the sampled controller, with the functions the EMT VSC calls too (GridSync.Control)
   when sample(0, Ts) then
     // the lag restarts from the currents just before this sample
-    id_s = i_d;
-    iq_s = i_q;
-    t_s = time;
-    // fault ride-through: enter below u_frt_enter; leave once u_mag > u_frt_exit held t_hold
-    recovering = pre(in_frt) and u_mag > u_frt_exit;
-    t_rec = if recovering and not pre(recovering) then time else pre(t_rec);
-    in_frt = if pre(in_frt) then not (recovering and time - t_rec >= t_hold - 0.5*Ts) else u_mag < u_frt_enter;
-    t_frt = if in_frt and not pre(in_frt) then time else pre(t_frt);
-    df_abs = abs(f_pll - f_nom);
-    // fault references: fixed or K-factor reactive current, modified by methods 3 and 4
-    iq_flt = if use_K_factor then -K*(1 - u_mag) else iq_fault;
-    i_f = min(sqrt(id_fault*id_fault + iq_flt*iq_flt), I_max);
-    id_add = if in_frt and sync_method == 4 then (if af_hold then max(pre(id_add), min(k_f*df_abs, id_add_max)) else min(k_f*df_abs, id_add_max)) else 0.0;
-    id0 = if sync_method == 3 then i_f*cos(phi_z) else id_fault + id_add;
-    iq0 = if sync_method == 3 then -i_f*sin(phi_z) else iq_flt;
-    // rating: reactive priority during fault ride-through
-    iqf = max(-I_max, min(I_max, iq0));
-    idf = max(-sqrt(max(I_max*I_max - iqf*iqf, 0.0)), min(sqrt(max(I_max*I_max - iqf*iqf, 0.0)), id0));
-    id_ref = if in_frt then idf else id_n;
-    iq_ref = if in_frt then iqf else iq_n;
-    // FFC-PLL (eq. 16-17): track max and min of u_q over a slip window, then feed -a_hat forward
-    ffc_start = in_frt and sync_method == 5 and not pre(ffc_active) and not pre(ffc_track) and time - t_frt >= ffc_t_arm - 0.5*Ts and df_abs > ffc_dz;
-    delta_ref = if ffc_start then delta else pre(delta_ref);
-    uq_max = if ffc_start then u_q elseif pre(ffc_track) then max(pre(uq_max), u_q) else pre(uq_max);
-    uq_min = if ffc_start then u_q elseif pre(ffc_track) then min(pre(uq_min), u_q) else pre(uq_min);
-    ffc_done = in_frt and pre(ffc_track) and abs(delta - pre(delta_ref)) >= ffc_window;
-    a_est = if ffc_done then 0.5*(uq_max + uq_min) else pre(a_est);
-    ffc_active = in_frt and sync_method == 5 and (pre(ffc_active) or ffc_done);
-    ffc_track = in_frt and sync_method == 5 and not ffc_active and (ffc_start or pre(ffc_track));
+    id_s := i_d;
+    iq_s := i_q;
+    t_s := time;
+    (in_frt, recovering, t_rec, t_frt) := Control.rideThrough(in_frt, recovering, t_rec, t_frt, u_mag, time, u_frt_enter, u_frt_exit, t_hold, Ts);
+    df_abs := abs(f_pll - f_nom);
+    (id_ref, iq_ref, id_add) := Control.currentReferences(in_frt, sync_method, u_mag, df_abs, id_add, id_n, iq_n, id_fault, iq_fault, use_K_factor, K, I_max, phi_z, k_f, id_add_max, af_hold);
+    // FFC-PLL: armed ffc_t_arm after ride-through starts, started by |f_pll - f_nom| above
+    // the dead zone at a sample
+    if in_frt and sync_method == 5 then
+      ffc_start := not ffc_active and not ffc_track and time - t_frt >= ffc_t_arm - 0.5*Ts and df_abs > ffc_dz;
+      (ffc_track, ffc_done, delta_ref, uq_max, uq_min, a_est) := Control.ffcWindow(ffc_track, ffc_start, delta_ref, uq_max, uq_min, a_est, delta, u_q, ffc_window);
+      ffc_active := ffc_active or ffc_done;
+    else
+      ffc_start := false;
+      ffc_done := false;
+      ffc_track := false;
+      ffc_active := false;
+    end if;
   end when;
   annotation(experiment(StartTime = 0, StopTime = 1, Interval = 1e-4), __GridSync(maxStep = 5e-5));
 end VSC;

@@ -69,7 +69,8 @@ def convert(name: str, c: ast.Class, model_scope: Scope, pos=None) -> ir.Functio
         if isinstance(st, ast.AssignmentStatement) and st.left and \
                 isinstance(st.left[0], ast.Symbol):
             st = ast.AssignmentStatement(left=[ast.ComponentRef(name=st.left[0].name)],
-                                         right=st.right)
+                                         right=_unqualified(st.right, name.rsplit(".", 1)[-1],
+                                                            set(c.symbols)))
             bindings.append(st)
         else:
             statements.append(st)
@@ -78,6 +79,24 @@ def convert(name: str, c: ast.Class, model_scope: Scope, pos=None) -> ir.Functio
         if n in dict(inputs):
             fail(pos, f"function {name} assigns its input '{n}'")
     return ir.Function(c_name(name), tuple(inputs), tuple(outputs), tuple(locals_), body)
+
+
+def _unqualified(e, short: str, names: set[str]):
+    """A binding's expression with pymoca's 'f.x' references to the function's own inputs
+    (`output Real y = x;`) written as 'x'."""
+    if isinstance(e, ast.ComponentRef):
+        if e.name.startswith(short + ".") and e.name[len(short) + 1:] in names:
+            return ast.ComponentRef(name=e.name[len(short) + 1:], indices=e.indices,
+                                    child=e.child)
+        return e
+    if isinstance(e, ast.Expression):
+        return ast.Expression(operator=e.operator,
+                              operands=[_unqualified(o, short, names) for o in e.operands])
+    if isinstance(e, ast.IfExpression):
+        return ast.IfExpression(
+            conditions=[_unqualified(x, short, names) for x in e.conditions],
+            expressions=[_unqualified(x, short, names) for x in e.expressions])
+    return e
 
 
 def _calls(stmts, out: set[str]):

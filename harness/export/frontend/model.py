@@ -353,6 +353,11 @@ class Builder:
                                                    evaluate(i["expr"], self.param_values))
             except (ZeroDivisionError, ValueError, OverflowError) as exc:
                 fail(i["decl"].pos, f"parameter '{n}': cannot evaluate its default: {exc}")
+            except NotConstant as exc:
+                # a user function call: the default is needed at export (the FMU's start value)
+                fail(i["decl"].pos, f"parameter '{n}': its value cannot be evaluated at export "
+                                    f"({exc.name} is not an export-time expression; a parameter "
+                                    "binding may call built-in functions, not user functions)")
 
     def _order_parameters(self, calculated: list[str]) -> list[str]:
         index = {n: k for k, n in enumerate(calculated)}

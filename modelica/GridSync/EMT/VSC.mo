@@ -59,6 +59,8 @@ protected
   constant Real pi = 3.14159265358979323846;
   constant Real c3 = 0.86602540378443864676 "sin(2 pi/3)";
   parameter Real w_b(unit = "rad/s") = 2*pi*f_nom "Base angular frequency";
+  // the rating of Control.priorityCurrent and Control.remainingCurrent, written out: parameter
+  // bindings are evaluated at export and cannot call functions
   parameter Real id_n(unit = "1") = max(-I_max, min(I_max, id_normal)) "Active current reference in normal operation after the rating (active priority)";
   parameter Real iq_n(unit = "1") = max(-sqrt(max(I_max*I_max - id_n*id_n, 0.0)), min(sqrt(max(I_max*I_max - id_n*id_n, 0.0)), iq_normal)) "Reactive current reference in normal operation after the rating";
   parameter Real A_f = exp(-R_f*w_b*Ts/X_f) "Filter: current kept over one sample";
@@ -94,7 +96,7 @@ protected
   discrete Real x(start = 0) "PLL integrator";
   discrete Real w(start = 0) "PLL frequency deviation (rad/s)";
   discrete Real fpll(start = 50);
-  discrete Real uq_pll;
+  discrete Real uq_i "PLL integrator input: u_q minus the FFC feed-forward, 0 while frozen";
   discrete Real xd(start = 0) "Current loop integrator, d";
   discrete Real xq(start = 0) "Current loop integrator, q";
   discrete Real ed;
@@ -108,16 +110,11 @@ protected
   discrete Real t_rec(start = 0);
   discrete Real t_frt(start = 0);
   discrete Real df_abs(start = 0);
-  discrete Real iq_flt(start = 0);
-  discrete Real i_f(start = 0);
   discrete Real id_add(start = 0);
-  discrete Real id0(start = 0);
-  discrete Real iq0(start = 0);
-  discrete Real iqf(start = 0);
-  discrete Real idf(start = 0);
   discrete Boolean ffc_track(start = false);
   discrete Boolean ffc_active(start = false);
   discrete Boolean ffc_trigger(start = false);
+  discrete Boolean ffc_done(start = false) "Method 5: the slip window completed at this sample";
   discrete Real delta_ref(start = 0);
   discrete Real uq_max(start = 0);
   discrete Real uq_min(start = 0);
@@ -148,8 +145,6 @@ protected
   discrete Real p_be "beta of the positive sequence";
   discrete Real c1 "cos of the Park angle of the measured voltage";
   discrete Real s1 "sin of the Park angle of the measured voltage";
-  discrete Boolean freeze_i(start = false);
-  discrete Boolean freeze_p(start = false);
 initial equation
   dlt = delta0;
   x = x0;
@@ -258,72 +253,22 @@ algorithm
     umf := umf + Ts/(T_frt + Ts)*(um - umf);
     idm := 2/3*(ia*ca + ib*cb + ic*cc);
     iqm := -2/3*(ia*sa + ib*sb + ic*sc);
-    // fault ride-through: enter below u_frt_enter; leave once u_mag > u_frt_exit held t_hold
-    // (both on the filtered magnitude)
-    if in_frt then
-      if umf > u_frt_exit then
-        if not recovering then
-          recovering := true;
-          t_rec := time;
-        end if;
-      else
-        recovering := false;
-      end if;
-      if recovering and time - t_rec >= t_hold - 0.5*Ts then
-        in_frt := false;
-        recovering := false;
-      end if;
-    elseif umf < u_frt_enter then
-      in_frt := true;
-      t_frt := time;
-    end if;
+    // fault ride-through, current references, the FFC-PLL: the functions the phasor VSC calls
+    // too (GridSync.Control). EMT: the thresholds and the K-factor read the magnitude filtered
+    // with T_frt; the FFC is started by the averaged-frequency trigger with the arm time
+    (in_frt, recovering, t_rec, t_frt) := Control.rideThrough(in_frt, recovering, t_rec, t_frt, umf, time, u_frt_enter, u_frt_exit, t_hold, Ts);
     df_abs := abs(fpll - f_nom);
-    // fault references, methods 3 and 4, rating with reactive priority
-    iq_flt := if use_K_factor then -K*(1 - umf) else iq_fault;
-    i_f := min(sqrt(id_fault*id_fault + iq_flt*iq_flt), I_max);
-    id_add := if in_frt and sync_method == 4 then (if af_hold then max(id_add, min(k_f*df_abs, id_add_max)) else min(k_f*df_abs, id_add_max)) else 0.0;
-    id0 := if sync_method == 3 then i_f*cos(phi_z) else id_fault + id_add;
-    iq0 := if sync_method == 3 then -i_f*sin(phi_z) else iq_flt;
-    iqf := max(-I_max, min(I_max, iq0));
-    idf := max(-sqrt(max(I_max*I_max - iqf*iqf, 0.0)), min(sqrt(max(I_max*I_max - iqf*iqf, 0.0)), id0));
-    id_ref := if in_frt then idf else id_n;
-    iq_ref := if in_frt then iqf else iq_n;
-    // FFC-PLL (eq. 16-17) with the EMT protections: armed ffc_t_arm after FRT entry (the
-    // current step's u_q kick is over); the dead zone is tested on the PLL frequency averaged
-    // over windows of ffc_t_avg from the arm time (an unbalanced fault's 100 Hz ripple averages
-    // out); the estimate needs a slip of ffc_window (nothing completes it unless the PLL slips)
-    ffc_trigger := false;
+    (id_ref, iq_ref, id_add) := Control.currentReferences(in_frt, sync_method, umf, df_abs, id_add, id_n, iq_n, id_fault, iq_fault, use_K_factor, K, I_max, phi_z, k_f, id_add_max, af_hold);
     if in_frt and sync_method == 5 then
-      if not armed and time - t_frt >= ffc_t_arm - 0.5*Ts then
-        armed := true;
-        blk_t0 := time;
-        blk_d0 := dlt;
-        f_avg := 0;
-      elseif armed and time - blk_t0 >= ffc_t_avg - 0.5*Ts then
-        f_prev := f_avg;
-        f_avg := abs(dlt - blk_d0)/(time - blk_t0)/(2*pi);
-        // a slip: above the dead zone in two windows in a row and not decaying (the PLL
-        // settling to its equilibrium in the fault decays)
-        ffc_trigger := not ffc_active and not ffc_track and f_avg > ffc_dz and f_prev > ffc_dz and f_avg >= f_prev;
-        blk_t0 := time;
-        blk_d0 := dlt;
-      end if;
-      if ffc_track then
-        uq_max := max(uq_max, uq);
-        uq_min := min(uq_min, uq);
-        if abs(dlt - delta_ref) >= ffc_window then
-          a_est := 0.5*(uq_max + uq_min);
-          ffc_track := false;
-          ffc_active := true;
-          x := 0;
-        end if;
-      elseif ffc_trigger then
-        ffc_track := true;
-        delta_ref := dlt;
-        uq_max := uq;
-        uq_min := uq;
+      (ffc_trigger, armed, blk_t0, blk_d0, f_avg, f_prev) := Control.ffcAveragedTrigger(armed, blk_t0, blk_d0, f_avg, f_prev, not ffc_active and not ffc_track, time, t_frt, dlt, ffc_t_arm, ffc_t_avg, ffc_dz, Ts);
+      (ffc_track, ffc_done, delta_ref, uq_max, uq_min, a_est) := Control.ffcWindow(ffc_track, ffc_trigger, delta_ref, uq_max, uq_min, a_est, dlt, uq, ffc_window);
+      if ffc_done then
+        ffc_active := true;
+        x := 0;
       end if;
     else
+      ffc_trigger := false;
+      ffc_done := false;
       armed := false;
       ffc_track := false;
       ffc_active := false;
@@ -340,13 +285,8 @@ algorithm
     vc_b := vd*cb - vq*sb;
     vc_c := vd*cc - vq*sc;
     // SRF-PLL (forward Euler at Ts) with the synchronization methods' modifications
-    freeze_i := in_frt and (sync_method == 1 or sync_method == 2);
-    freeze_p := in_frt and sync_method == 1;
-    uq_pll := uq - (if ffc_active then a_est else 0.0);
-    w := if freeze_p then x else kp*uq_pll + x;
-    if not freeze_i then
-      x := x + ki*Ts*uq_pll;
-    end if;
+    (w, uq_i) := Control.pllInput(sync_method, in_frt, ffc_active, a_est, uq, x, kp);
+    x := x + ki*Ts*uq_i;
     dlt := dlt + Ts*w;
     fpll := f_nom + w/(2*pi);
   end when;
