@@ -51,6 +51,17 @@ package P
     yr := r*sin(a + phi);
   end rotated;
 
+  function hold "the state unless set: an output's binding reads an input"
+    input Real state;
+    input Boolean set;
+    input Real value;
+    output Real y = state;
+  algorithm
+    if set then
+      y := value;
+    end if;
+  end hold;
+
   model M
     input Real u;
     input Real v;
@@ -62,6 +73,7 @@ package P
     output Real flag;
     discrete output Real held(start = 0.5);
     discrete output Integer n(start = 3);
+    discrete output Real latch(start = 2);
   protected
     Boolean right;
   algorithm
@@ -72,6 +84,7 @@ package P
   algorithm
     when sample(0, 0.1) then
       (n, held) := swap(held + 1, n + 1);
+      latch := hold(latch, n > 4, 7);
     end when;
   end M;
 
@@ -119,9 +132,14 @@ def test_arguments_are_read_before_any_target_is_set(fmus, tmp_path):
     d = Driver(fmus["M"], tmp_path)
     try:
         d.init(u=1.0, v=0.0)
-        d.fmu.doStep(0.0, 0.35)             # samples at 0.1, 0.2, 0.3
+        d.fmu.doStep(0.0, 0.15)             # the sample at 0.1
+        assert d.get("n") == 4
+        assert d.get("latch") == 2.0        # hold() kept its input through the binding
+        d.fmu.doStep(0.15, 0.2)             # samples at 0.2, 0.3
+        d.time = 0.35
         assert d.get("n") == 6
         assert d.get("held") == 3.5
+        assert d.get("latch") == 7.0
     finally:
         d.close()
 
@@ -226,6 +244,21 @@ BAD = {
           end M;
         end P;
         """, 13, "'y1' is assigned twice"),
+    "user function in a parameter binding": ("""
+        package P
+          function f
+            input Real x;
+            output Real a;
+          algorithm
+            a := 2*x;
+          end f;
+          model M
+            parameter Real p = 1;
+            parameter Real q = f(p);
+            output Real y = q*time;
+          end M;
+        end P;
+        """, 10, "parameter 'q': its value cannot be evaluated at export"),
     "tuple equation": ("""
         package P
           function f
