@@ -51,7 +51,7 @@ protected
   parameter Real iq_n(unit = "1") = max(-sqrt(max(I_max*I_max - id_n*id_n, 0.0)), min(sqrt(max(I_max*I_max - id_n*id_n, 0.0)), iq_normal)) "Reactive current reference in normal operation after the rating";
   Real x(unit = "rad/s") "PLL integrator";
   Real w(unit = "rad/s") "PLL frequency deviation w_b*dw";
-  Real uq_i "PLL integrator input: u_q minus the FFC feed-forward, 0 while frozen (p.u.)";
+  Real uq_pll "PLL input: u_q minus the FFC feed-forward (p.u.)";
   Real lag "exp(-(time - t_s)/Tc): what is left of the current step since the last sample";
   // sampled controller
   discrete Real id_ref(unit = "1") "Active current reference (p.u.)";
@@ -73,6 +73,9 @@ protected
   discrete Real uq_max(unit = "1", start = 0) "Method 5: largest u_q while tracking (p.u.)";
   discrete Real uq_min(unit = "1", start = 0) "Method 5: smallest u_q while tracking (p.u.)";
   discrete Real a_est(unit = "1", start = 0) "Method 5: offset estimate (p.u.)";
+  Boolean freeze_i(start = false) "PLL integrator frozen";
+  Boolean freeze_p(start = false) "PLL proportional path removed (frequency held)";
+  discrete Real uq_ff(unit = "1", start = 0) "FFC feed-forward subtracted from u_q (p.u.)";
 initial equation
   delta = delta0;
   x = x0;
@@ -88,8 +91,11 @@ equation
   u_d = u_re*cos(delta) + u_im*sin(delta);
   u_q = -u_re*sin(delta) + u_im*cos(delta);
   u_mag = sqrt(u_re*u_re + u_im*u_im);
-  // SRF-PLL integrated by the solver (the modifications of the methods: Control.pllInput)
-  der(x) = ki*uq_i;
+  // SRF-PLL integrated by the solver, with the synchronization methods' modifications set at
+  // the sample (Control.pllModes)
+  uq_pll = u_q - uq_ff;
+  w = if freeze_p then x else kp*uq_pll + x;
+  der(x) = if freeze_i then 0.0 else ki*uq_pll;
   der(delta) = w;
   f_pll = f_nom + w/(2*pi);
   // FFC-PLL: reset the PI integrator when the feed-forward switches on
@@ -107,8 +113,6 @@ equation
   frt = if in_frt then 1.0 else 0.0;
   ffc_on = if ffc_active then 1.0 else 0.0;
   a_hat = a_est;
-algorithm
-  (w, uq_i) := Control.pllInput(sync_method, in_frt, ffc_active, a_est, u_q, x, kp);
 algorithm
   // the sampled controller, with the functions the EMT VSC calls too (GridSync.Control)
   when sample(0, Ts) then
@@ -131,6 +135,7 @@ algorithm
       ffc_track := false;
       ffc_active := false;
     end if;
+    (freeze_i, freeze_p, uq_ff) := Control.pllModes(sync_method, in_frt, ffc_active, a_est);
   end when;
   annotation(experiment(StartTime = 0, StopTime = 1, Interval = 1e-4), __GridSync(maxStep = 5e-5));
 end VSC;

@@ -96,7 +96,10 @@ protected
   discrete Real x(start = 0) "PLL integrator";
   discrete Real w(start = 0) "PLL frequency deviation (rad/s)";
   discrete Real fpll(start = 50);
-  discrete Real uq_i "PLL integrator input: u_q minus the FFC feed-forward, 0 while frozen";
+  discrete Real uq_pll "PLL input: u_q minus the FFC feed-forward";
+  discrete Real uq_ff(start = 0) "FFC feed-forward subtracted from u_q";
+  discrete Boolean freeze_i(start = false) "PLL integrator frozen";
+  discrete Boolean freeze_p(start = false) "PLL proportional path removed (frequency held)";
   discrete Real xd(start = 0) "Current loop integrator, d";
   discrete Real xq(start = 0) "Current loop integrator, q";
   discrete Real ed;
@@ -285,8 +288,12 @@ algorithm
     vc_b := vd*cb - vq*sb;
     vc_c := vd*cc - vq*sc;
     // SRF-PLL (forward Euler at Ts) with the synchronization methods' modifications
-    (w, uq_i) := Control.pllInput(sync_method, in_frt, ffc_active, a_est, uq, x, kp);
-    x := x + ki*Ts*uq_i;
+    (freeze_i, freeze_p, uq_ff) := Control.pllModes(sync_method, in_frt, ffc_active, a_est);
+    uq_pll := uq - uq_ff;
+    w := if freeze_p then x else kp*uq_pll + x;
+    if not freeze_i then
+      x := x + ki*Ts*uq_pll;
+    end if;
     dlt := dlt + Ts*w;
     fpll := f_nom + w/(2*pi);
   end when;
