@@ -66,7 +66,7 @@ def test_the_ride_through_current_lifts_the_voltage_it_exits_on(tmp_path):
     on = np.mean([u[k - 20:k].mean() for k in ends])
     off = np.mean([u[k:starts[starts > k][0]].min() for k in ends])
     print(f"supported {on:.4f}, unsupported {off:.4f}")
-    assert on - off > 2 * (U_EXIT - U_ENTER)                  # measured 0.92 against 0.85
+    assert on - off > 2 * (U_EXIT - U_ENTER)                  # measured 0.922 against 0.861
 
 
 def test_a_hysteresis_wider_than_the_lift_holds_it(tmp_path):
