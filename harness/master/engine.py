@@ -80,6 +80,7 @@ from harness.master.initialization import (STEADY_STATE_TOLERANCE, instantiate, 
                                            start_time)
 from harness.master.native import (DONE, EVENT, FULL, LIMIT, ROWS, NativeLoop, NativeUnavailable,
                                    Program)
+from harness.master.native import hostloop
 from harness.master.native.binding import library
 from harness.master.ports import Port, Unit, open_units, resolve_links, resolve_port, split_name
 from harness.master.recording import Recorder, Recording
@@ -222,7 +223,8 @@ class Master:
         rec = self._recording
         capacity = max(1, min(ROWS, ROW_BUFFER_VALUES // max(1, len(rec.names))))
         program = Program(self.values, self.dvalues, capacity)
-        program.value_pass(self._segments, self._jacobi_sets, self._jacobi_gets)
+        program.value_pass(self._segments, self._jacobi_sets, self._jacobi_gets,
+                           self._host_loop_binder())
         program.derivative_pass(self._dsegments, self._jacobi_dsets, self._jacobi_dgets)
         program.recording(rec.extra_reads, rec.row_index, rec.row_affine, len(rec.names))
         for fn, handle, inst in self._steppers:
@@ -235,7 +237,26 @@ class Master:
         st.iterate = int(o.algebraic_loops == "iterate")
         st.max_iterations, st.tolerance = o.loop_max_iterations, o.loop_tolerance
         st.jacobi, st.extrapolate = int(self._jacobi), int(self._extrapolate)
+        for hosted in program.host_loops:
+            hosted.clock = lambda: native.state.time
         return native
+
+    def _host_loop_binder(self):
+        """Iterated loops whose FMUs are all isolated in one host process iterate there, one
+        message per point (`harness.master.native.hostloop`); None: no such loop possible."""
+        o = self.options
+        if o.algebraic_loops != "iterate" or self._jacobi or not any(
+                u.isolated for u in self._units.values()):
+            return None
+
+        def bind(loop, torn, body):
+            hosted = hostloop.define(loop, torn, body, self.values, o.loop_tolerance,
+                                     o.loop_max_iterations)
+            if hosted is not None:
+                self.notes.append(f"loops: {loop} iterated in the process of its isolated "
+                                  "FMUs, one message per communication point")
+            return hosted
+        return bind
 
     def _parallel(self, program: Program) -> None:
         """A pool of `threads` for the program; the FMUs that must stay on this thread noted."""

@@ -45,8 +45,9 @@ def _build(name: str, files: tuple[str, ...], **kw) -> Path:
 
 @lru_cache(maxsize=None)
 def host_executable() -> Path:
+    # no fused multiply-add: a loop iterated in the host rounds as the master's executor does
     return _build("gridsync-fmu-host", ("host.c", "protocol.h", "futex.h"), kind="executable",
-                  libraries=("-ldl",))
+                  flags=("-ffp-contract=off", "-fno-fast-math"), libraries=("-ldl", "-lm"))
 
 
 @lru_cache(maxsize=None)
@@ -77,6 +78,10 @@ def shim_library():
     dll.gsiso_messages.argtypes = []
     dll.gsiso_host_instances.restype = c_int
     dll.gsiso_host_instances.argtypes = [c_void_p]
+    dll.gsiso_loop_define.restype = c_void_p
+    dll.gsiso_loop_define.argtypes = [c_uint32, c_uint32, c_void_p, c_double, c_int]
+    dll.gsiso_loop_outcome.restype = c_int
+    dll.gsiso_loop_outcome.argtypes = [c_void_p, POINTER(c_int), POINTER(c_double)]
     return lib
 
 
@@ -142,6 +147,37 @@ def blame(handle) -> tuple[int, str, int, tuple[float, float] | None] | None:
     if not who:
         return None
     return who, fn.value.decode(), status.value, (t.value, t.value + h.value) if step.value else None
+
+
+#: gsiso_loop_outcome: how a loop's last iteration in a host ended
+LOOP_CONVERGED, LOOP_NOT_CONVERGED, LOOP_FAILED, LOOP_NONFINITE = range(4)
+
+
+def define_loop(calls: list[tuple], ntorn: int, tolerance: float, max_iterations: int):
+    """The host of the loop's instances iterates it (`shim.c` gsiso_loop_define): `calls` are
+    ``(set, handle, vrs, n, ptr, src, srcbuf, a, b, check)`` as addresses (0: none), the first
+    `ntorn` the torn sets. Returns the loop's handle, or None when its instances are not all in
+    one host or it does not fit one message. The executor then calls `loop_functions()`."""
+    import numpy as np
+    desc = np.array(calls, dtype=np.int64).reshape(-1)
+    handle = shim_library()._dll.gsiso_loop_define(len(calls), ntorn, desc.ctypes.data,
+                                                   float(tolerance), int(max_iterations))
+    return handle or None
+
+
+def loop_functions() -> tuple[int, int]:
+    """The addresses of the shim's gsiso_loop_run (one point's iteration, with fmi2GetReal's
+    signature) and gsiso_loop_read (the no-op standing in for each get of the loop)."""
+    dll = shim_library()._dll
+    return (ctypes.cast(dll.gsiso_loop_run, c_void_p).value,
+            ctypes.cast(dll.gsiso_loop_read, c_void_p).value)
+
+
+def loop_outcome(handle) -> tuple[int, int, float]:
+    """(LOOP_*, iterations, last residual) of the loop's last iteration in its host."""
+    it, res = c_int(), c_double()
+    outcome = shim_library()._dll.gsiso_loop_outcome(handle, ctypes.byref(it), ctypes.byref(res))
+    return outcome, it.value, res.value
 
 
 def messages() -> int:

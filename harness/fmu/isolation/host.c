@@ -6,6 +6,7 @@
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <math.h>
 #include <signal.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -247,6 +248,32 @@ static fmi2Status serve_queue(uint32_t i) {
             return s;
         }
     }
+    if (S->n_pint) {
+        begin((int32_t)i, GSI_SET_INTEGER);
+        r = F.SetInteger(C[i], S->pint_vr, S->n_pint, S->pint_val);
+        if (r > 1) {
+            char text[128];
+            snprintf(text, sizeof text, "fmi2SetInteger (of %u queued values) returned %s",
+                     S->n_pint, status_name(r));
+            append_log(S, r, "isolation", text);
+            S->queue_op = GSI_SET_INTEGER_Q;
+            return r;
+        }
+        if (r > s) s = r;
+    }
+    if (S->n_pbool) {
+        begin((int32_t)i, GSI_SET_BOOLEAN);
+        r = F.SetBoolean(C[i], S->pbool_vr, S->n_pbool, S->pbool_val);
+        if (r > 1) {
+            char text[128];
+            snprintf(text, sizeof text, "fmi2SetBoolean (of %u queued values) returned %s",
+                     S->n_pbool, status_name(r));
+            append_log(S, r, "isolation", text);
+            S->queue_op = GSI_SET_BOOLEAN_Q;
+            return r;
+        }
+        if (r > s) s = r;
+    }
     if (S->n_pder) {
         S->queue_op = GSI_SET_DER;
         if (!F.SetRealInputDerivatives) {
@@ -273,6 +300,164 @@ static fmi2Status serve_queue(uint32_t i) {
     S->queue_op = GSI_NOP;
     if (initialized[i]) S->fresh = refresh(i);
     return s;
+}
+
+/* Algebraic loops iterated here: the calls of the master's fixed-point iteration
+ * (harness/master/native/executor.c run_segments, actions.iterate) on the values in the
+ * request slot's rval[], with the same floating-point operations in the same order (this
+ * file is compiled with -ffp-contract=off), so the iterates are bit-identical. */
+typedef struct {
+    gsi_loop_call c;
+    uint32_t *vr;
+    int32_t *src;
+    double *a, *b;
+} LoopCall;
+
+typedef struct {
+    gsi_loop_hdr h;
+    LoopCall *calls;
+} Loop;
+
+#define GSI_LOOPS 1024
+static Loop *loops[GSI_LOOPS];
+static int nloops;
+
+static int take(const char **p, const char *end, void *out, size_t bytes) {
+    if ((size_t)(end - *p) < bytes) return 0;
+    memcpy(out, *p, bytes);
+    *p += bytes;
+    return 1;
+}
+
+static fmi2Status define_loop(gsi_slot *S) {
+    const char *p = S->str, *end = S->str + GSI_STR;
+    Loop *lp = calloc(1, sizeof(Loop));
+    if (!lp || nloops >= GSI_LOOPS || !take(&p, end, &lp->h, sizeof lp->h) || lp->h.ncalls <= 0 ||
+        lp->h.nL + lp->h.nD > GSI_MAXN || !(lp->calls = calloc((size_t)lp->h.ncalls, sizeof(LoopCall))))
+        goto bad;
+    for (int k = 0; k < lp->h.ncalls; k++) {
+        LoopCall *c = &lp->calls[k];
+        if (!take(&p, end, &c->c, sizeof c->c) || c->c.n <= 0 || c->c.n > GSI_MAXN ||
+            c->c.slot < 0 || c->c.slot >= GSI_SLOTS)
+            goto bad;
+        size_t n = (size_t)c->c.n;
+        c->vr = malloc(n * sizeof(uint32_t));
+        if (!c->vr || !take(&p, end, c->vr, n * sizeof(uint32_t))) goto bad;
+        if (c->c.set && c->c.copy) {
+            c->src = malloc(n * sizeof(int32_t));
+            if (!c->src || !take(&p, end, c->src, n * sizeof(int32_t))) goto bad;
+            if (c->c.has_a && (!(c->a = malloc(n * sizeof(double))) ||
+                               !take(&p, end, c->a, n * sizeof(double))))
+                goto bad;
+            if (c->c.has_b && (!(c->b = malloc(n * sizeof(double))) ||
+                               !take(&p, end, c->b, n * sizeof(double))))
+                goto bad;
+        }
+    }
+    S->state = (uint64_t)nloops;
+    loops[nloops++] = lp;
+    return 0;
+bad:
+    append_log(S, 3, "isolation", "the definition of an algebraic loop is malformed");
+    return 3;     /* the Loop leaks: the shim then never uses this host's loops */
+}
+
+/* The largest relative change of the torn inputs (executor.c torn_residual). */
+static double torn_residual(const Loop *lp, const double *L, const double *D) {
+    double residual = 0.0;
+    for (int k = 0; k < lp->h.ntorn; k++) {
+        const LoopCall *c = &lp->calls[k];
+        if (!c->c.set || !c->c.copy) continue;
+        for (int i = 0; i < c->c.n; i++) {
+            double v = L[c->src[i]];
+            if (c->a != NULL) {
+                v = v * c->a[i];
+                if (c->b != NULL) v = v + c->b[i];
+            }
+            double m = fabs(v);
+            double err = fabs(v - D[c->c.base + i]) / (m > 1.0 || m != m ? m : 1.0);
+            if (err > residual) residual = err;
+        }
+    }
+    return residual;
+}
+
+static fmi2Status run_loop(gsi_slot *S) {
+    if (S->state >= (uint64_t)nloops) {
+        append_log(S, 3, "isolation", "no such algebraic loop");
+        return 3;
+    }
+    const Loop *lp = loops[S->state];
+    double *L = S->rval, *D = S->rval + lp->h.nL;
+    double residual = INFINITY;
+    int it;
+    S->flag1 = -1;
+    S->flag2 = GSI_LOOP_NOT_CONVERGED;
+    for (it = 0; it < lp->h.max_iterations; it++) {
+        for (int k = 0; k < lp->h.ncalls; k++) {
+            const LoopCall *c = &lp->calls[k];
+            uint32_t i = (uint32_t)c->c.slot;
+            fmi2Status r;
+            if (!C[i]) {
+                append_log(gsi_slot_at(R, i), 3, "isolation", "no instance");
+                r = 3;
+            } else if (c->c.set) {
+                const double *v = L + c->c.base;
+                if (c->c.copy) {
+                    double *dst = D + c->c.base;
+                    if (c->a == NULL) {
+                        for (int j = 0; j < c->c.n; j++) dst[j] = L[c->src[j]];
+                    } else if (c->b == NULL) {
+                        for (int j = 0; j < c->c.n; j++) dst[j] = L[c->src[j]] * c->a[j];
+                    } else {
+                        for (int j = 0; j < c->c.n; j++) {
+                            double x = L[c->src[j]] * c->a[j];
+                            dst[j] = x + c->b[j];
+                        }
+                    }
+                    v = dst;
+                }
+                begin((int32_t)i, GSI_SET_REAL);
+                r = F.SetReal(C[i], c->vr, (size_t)c->c.n, v);
+            } else {
+                begin((int32_t)i, GSI_GET_REAL);
+                r = F.GetReal(C[i], c->vr, (size_t)c->c.n, L + c->c.base);
+                if (r <= 1 && c->c.check)
+                    for (int j = 0; j < c->c.n; j++)
+                        if (!isfinite(L[c->c.base + j])) {
+                            S->flag1 = k;
+                            S->flag2 = GSI_LOOP_NONFINITE;
+                            S->n = (uint32_t)it + 1;
+                            return 0;
+                        }
+            }
+            if (r > 1) {
+                S->flag1 = k;
+                S->flag2 = GSI_LOOP_FAILED;
+                S->n = (uint32_t)it + 1;
+                return r;
+            }
+        }
+        residual = torn_residual(lp, L, D);
+        if (residual <= lp->h.tolerance) {
+            S->flag2 = GSI_LOOP_CONVERGED;
+            it++;
+            break;
+        }
+    }
+    S->n = (uint32_t)it;
+    S->x = residual;
+    if (S->flag2 == GSI_LOOP_CONVERGED) {       /* the members' cached values, as after a step */
+        static unsigned char done[GSI_SLOTS];
+        memset(done, 0, sizeof done);
+        for (int k = 0; k < lp->h.ncalls; k++) {
+            uint32_t i = (uint32_t)lp->calls[k].c.slot;
+            if (done[i]) continue;
+            done[i] = 1;
+            gsi_slot_at(R, i)->fresh = C[i] && initialized[i] ? refresh(i) : 0;
+        }
+    }
+    return 0;
 }
 
 /* A slot's request. */
@@ -352,6 +537,8 @@ static fmi2Status serve_op(uint32_t i) {
         }
         r = F.GetRealOutputDerivatives(C[i], S->vr, S->n, S->ival, S->rval);
         break;
+    case GSI_LOOP_DEFINE: r = define_loop(S); break;
+    case GSI_LOOP_RUN: r = run_loop(S); break;
     case GSI_DO_STEP:
         r = F.DoStep(C[i], S->t, S->h, S->flag1);
         if (r <= 1) S->fresh = refresh(i);
@@ -386,7 +573,7 @@ static void serve_batch(void) {
                 S->queue_status = serve_queue(i);
                 failed |= S->queue_status > 1;
             }
-            S->n_pset = S->n_pder = S->step_pending = 0;
+            S->n_pset = S->n_pder = S->n_pint = S->n_pbool = S->step_pending = 0;
         }
     }
     __atomic_store_n(&H->current, -1, __ATOMIC_SEQ_CST);

@@ -7,7 +7,7 @@
  * req_seq; the child runs the batch and bumps rep_seq. Each side spins briefly, then sleeps on
  * the futex of the counter it waits for (the *_waiting flags tell the other side whether a
  * futex wake is needed).
- * A slot's queued work (real sets, input derivatives, one deferred fmi2DoStep) is run at the
+ * A slot's queued work (real, integer and boolean sets, input derivatives, one deferred fmi2DoStep) is run at the
  * slot's entry in the batch, followed by a refresh of the outputs it reads; a slot whose call
  * needs an answer has a second entry, last, that runs its request `op`. The batch stops at the
  * first entry that fails (a status above fmi2Warning): later entries get GSI_NOT_RUN, except
@@ -44,8 +44,34 @@ enum {
     GSI_SET_REAL, GSI_SET_DER,         /* queue entries only: which queued call failed */
     GSI_GET_STRING, GSI_SET_STRING,    /* vr[], n; the strings one after the other in str[] */
     /* FMU states stay in the host; `state` is the host's fmi2FMUstate, opaque to the shim */
-    GSI_GET_STATE, GSI_SET_STATE, GSI_FREE_STATE, GSI_STATE_SIZE, GSI_SERIALIZE, GSI_DESERIALIZE
+    GSI_GET_STATE, GSI_SET_STATE, GSI_FREE_STATE, GSI_STATE_SIZE, GSI_SERIALIZE, GSI_DESERIALIZE,
+    /* an algebraic loop iterated in the host (its members all in this host): the definition
+     * travels once in str[] (gsi_loop_* below), `state` is the loop's number; each iteration
+     * request carries the loop's values in rval[] (the nL sources and outputs, then the nD
+     * copied inputs) and gets them back converged, with n = iterations, x = the last residual,
+     * flag2 = GSI_LOOP_*, flag1 = the index of the call that failed or read a non-finite value */
+    GSI_LOOP_DEFINE, GSI_LOOP_RUN,
+    GSI_SET_INTEGER_Q, GSI_SET_BOOLEAN_Q   /* queue entries only: which queued call failed */
 };
+
+enum { GSI_LOOP_CONVERGED = 0, GSI_LOOP_NOT_CONVERGED, GSI_LOOP_FAILED, GSI_LOOP_NONFINITE };
+
+/* A loop's definition in str[]: the header, then per call a gsi_loop_call followed by its n
+ * value references (uint32), and for a set with a copy its n source indices into the values
+ * (int32), then n gains and n offsets (double) when has_a / has_b. Calls are the torn sets
+ * (the first ntorn), then the body, in the master's order. */
+typedef struct {
+    int32_t ncalls, ntorn, nL, nD, max_iterations, pad;
+    double tolerance;
+} gsi_loop_hdr;
+
+typedef struct {
+    int32_t set;                     /* 1 fmi2SetReal, 0 fmi2GetReal */
+    int32_t slot, n;
+    int32_t base;                    /* get, direct set: first of values; set with copy: of copies */
+    int32_t copy, check;             /* check: a get's values must be finite */
+    int32_t has_a, has_b;
+} gsi_loop_call;
 
 /* reply flags: the cached outputs (and their first derivatives) were refreshed */
 #define GSI_FRESH_VALUES 1u
@@ -68,6 +94,7 @@ typedef struct {
     double t, h, x;                  /* DoStep: t, h; Setup: tolerance, start, stop */
     uint32_t n;                      /* value references in vr[] */
     uint32_t n_pset, n_pder;         /* queued real sets and input derivatives */
+    uint32_t n_pint, n_pbool;        /* queued integer and boolean sets */
     uint32_t fresh;                  /* reply: GSI_FRESH_* */
     uint32_t log_len;                /* bytes used in log[] */
     uint32_t n_out;                  /* values refreshed after queued work: out_vr[] */
@@ -89,6 +116,10 @@ typedef struct {
     uint32_t pder_vr[GSI_MAXN];
     int32_t pder_order[GSI_MAXN];
     double pder_val[GSI_MAXN];
+    uint32_t pint_vr[GSI_MAXN];
+    int32_t pint_val[GSI_MAXN];
+    uint32_t pbool_vr[GSI_MAXN];
+    int32_t pbool_val[GSI_MAXN];
     double out_val[GSI_MAXN];
     double out_der[GSI_MAXN];
     char str[GSI_STR];

@@ -89,6 +89,7 @@ struct Host {
     uint32_t old_seq;
     double timeout;
     gsi_spin spin;
+    struct HostLoop *loops;          /* the algebraic loops iterated in this host */
 };
 
 static pthread_mutex_t lock = PTHREAD_RECURSIVE_MUTEX_INITIALIZER_NP;
@@ -191,7 +192,8 @@ static const char *OPS[] = {"a flush", "fmi2Instantiate", "fmi2FreeInstance", "f
                             "fmi2SetRealInputDerivatives", "fmi2GetString", "fmi2SetString",
                             "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate",
                             "fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate",
-                            "fmi2DeSerializeFMUstate"};
+                            "fmi2DeSerializeFMUstate", "the definition of an algebraic loop",
+                            "an algebraic loop's iteration", "fmi2SetInteger", "fmi2SetBoolean"};
 
 static const char *op_name(int op) {
     return op >= 0 && op < (int)(sizeof OPS / sizeof OPS[0]) ? OPS[op] : "a call";
@@ -314,7 +316,7 @@ static void collect(Host *h, Inst *req, int op) {
         gsi_slot *S = I->S;
         if (!(e & GSI_OP_ENTRY)) {
             I->queued = 0;
-            S->n_pset = S->n_pder = S->step_pending = 0;
+            S->n_pset = S->n_pder = S->n_pint = S->n_pbool = S->step_pending = 0;
             if (!alive) continue;
             if (S->queue_status > 1) set_blame(I, S->queue_op, S->queue_status);
         }
@@ -466,6 +468,242 @@ EXPORT uint64_t gsiso_messages(void) { return messages; }
 /* How many instances the host of `c` serves now. */
 EXPORT int gsiso_host_instances(fmi2Component c) { return ((Inst *)c)->host->live; }
 
+/* ---------------------------------------------------------------- loops iterated in a host */
+
+/* An algebraic loop whose calls all go to instances of one host: the master's iteration runs
+ * in that host, one message per point (protocol.h GSI_LOOP_*). The loop's values live in the
+ * master's buffers; `L` are the addresses of every value its calls read or write there (the
+ * outputs its gets write, the sources of its sets), `D` those of the copies its sets make
+ * (the master's staging buffer), both sent with each request and written back after it. */
+typedef struct HostLoop {
+    struct HostLoop *next;
+    Host *host;
+    Inst *first;                     /* the request goes to this instance's slot */
+    uint64_t id;                     /* the host's number for it */
+    uint32_t nL, nD;
+    double **L, **D;
+    unsigned char *written;          /* L entries the gets write */
+    uint32_t ncalls;
+    Inst **who;                      /* per call: its instance */
+    int *set;                        /* per call: 1 fmi2SetReal, 0 fmi2GetReal */
+    uint32_t nmembers;
+    Inst **members;
+    int outcome, failed;             /* of the last request: GSI_LOOP_*, the call that failed */
+    int iterations;
+    double residual;
+} HostLoop;
+
+static int by_addr(const void *a, const void *b) {
+    uintptr_t x = (uintptr_t) * (double *const *)a, y = (uintptr_t) * (double *const *)b;
+    return x < y ? -1 : x > y;
+}
+
+static uint32_t addr_index(double **sorted, uint32_t n, double *p) {
+    double **hit = bsearch(&p, sorted, n, sizeof(double *), by_addr);
+    return (uint32_t)(hit - sorted);
+}
+
+static uint32_t unique(double **v, uint32_t n) {
+    qsort(v, n, sizeof(double *), by_addr);
+    uint32_t m = 0;
+    for (uint32_t k = 0; k < n; k++)
+        if (m == 0 || v[m - 1] != v[k]) v[m++] = v[k];
+    return m;
+}
+
+static void loop_free(HostLoop *lp) {
+    if (!lp) return;
+    free(lp->L); free(lp->D); free(lp->written); free(lp->who); free(lp->set); free(lp->members);
+    free(lp);
+}
+
+/* One call of the loop as the master's binding describes it (harness/master/native/hostloop.py):
+ * kind (0 get, 1 set), instance, value references, n, the pointer the FMU call gets, and for a
+ * set that copies first: the source indices into the values buffer at `srcbuf`, the gains and
+ * offsets (0: none). */
+typedef struct {
+    int64_t set;
+    int64_t inst, vrs, n, ptr, src, srcbuf, a, b, check;
+} LoopCallDesc;
+
+static void put(char **p, const void *data, size_t bytes) {
+    memcpy(*p, data, bytes);
+    *p += bytes;
+}
+
+static HostLoop *define_loop(uint32_t ncalls, uint32_t ntorn, const LoopCallDesc *d,
+                             double tolerance, int max_iterations) {
+    if (ncalls == 0) return NULL;
+    Host *h = ((Inst *)(uintptr_t)d[0].inst)->host;
+    if (h->state != ALIVE) return NULL;
+    size_t nv = 0, nd = 0, bytes = sizeof(gsi_loop_hdr);
+    for (uint32_t k = 0; k < ncalls; k++) {
+        Inst *I = (Inst *)(uintptr_t)d[k].inst;
+        if (!I || I->host != h || d[k].n <= 0 || d[k].n > GSI_MAXN) return NULL;
+        nv += (size_t)d[k].n;
+        if (d[k].set && d[k].src) nd += (size_t)d[k].n;
+        bytes += sizeof(gsi_loop_call) + 4 * (size_t)d[k].n;
+        if (d[k].set && d[k].src)
+            bytes += 4 * (size_t)d[k].n + 8 * (size_t)d[k].n * ((d[k].a != 0) + (d[k].b != 0));
+    }
+    if (bytes > GSI_STR || nv + nd > GSI_MAXN) return NULL;
+    HostLoop *lp = calloc(1, sizeof(HostLoop));
+    if (!lp) return NULL;
+    lp->L = malloc(sizeof(double *) * (nv + 1));
+    lp->D = malloc(sizeof(double *) * (nd + 1));
+    lp->who = malloc(sizeof(Inst *) * ncalls);
+    lp->set = malloc(sizeof(int) * ncalls);
+    lp->members = malloc(sizeof(Inst *) * ncalls);
+    if (!lp->L || !lp->D || !lp->who || !lp->set || !lp->members) {
+        loop_free(lp);
+        return NULL;
+    }
+    uint32_t nL = 0, nD = 0;
+    for (uint32_t k = 0; k < ncalls; k++) {
+        double *ptr = (double *)(uintptr_t)d[k].ptr;
+        if (d[k].set && d[k].src) {
+            const intptr_t *src = (const intptr_t *)(uintptr_t)d[k].src;
+            double *base = (double *)(uintptr_t)d[k].srcbuf;
+            for (int64_t i = 0; i < d[k].n; i++) lp->L[nL++] = base + src[i];
+            for (int64_t i = 0; i < d[k].n; i++) lp->D[nD++] = ptr + i;
+        } else {
+            for (int64_t i = 0; i < d[k].n; i++) lp->L[nL++] = ptr + i;
+        }
+    }
+    lp->nL = nL = unique(lp->L, nL);
+    lp->nD = nD = unique(lp->D, nD);
+    lp->written = calloc(nL + 1, 1);
+    if (!lp->written) {
+        loop_free(lp);
+        return NULL;
+    }
+    Inst *first = (Inst *)(uintptr_t)d[0].inst;
+    gsi_slot *S = first->S;
+    char *p = S->str;
+    gsi_loop_hdr hd = {(int32_t)ncalls, (int32_t)ntorn, (int32_t)nL, (int32_t)nD, max_iterations,
+                       0, tolerance};
+    put(&p, &hd, sizeof hd);
+    for (uint32_t k = 0; k < ncalls; k++) {
+        Inst *I = (Inst *)(uintptr_t)d[k].inst;
+        double *ptr = (double *)(uintptr_t)d[k].ptr;
+        int copy = d[k].set && d[k].src;
+        gsi_loop_call c = {(int32_t)(d[k].set != 0), (int32_t)I->idx, (int32_t)d[k].n, 0, copy,
+                           (int32_t)(!d[k].set && d[k].check), copy && d[k].a, copy && d[k].b};
+        c.base = (int32_t)(copy ? addr_index(lp->D, nD, ptr) : addr_index(lp->L, nL, ptr));
+        if (!copy && !d[k].set)
+            for (int64_t i = 0; i < d[k].n; i++) lp->written[c.base + i] = 1;
+        put(&p, &c, sizeof c);
+        put(&p, (const void *)(uintptr_t)d[k].vrs, 4 * (size_t)d[k].n);
+        if (copy) {
+            const intptr_t *src = (const intptr_t *)(uintptr_t)d[k].src;
+            double *base = (double *)(uintptr_t)d[k].srcbuf;
+            for (int64_t i = 0; i < d[k].n; i++) {
+                int32_t j = (int32_t)addr_index(lp->L, nL, base + src[i]);
+                put(&p, &j, 4);
+            }
+            if (d[k].a) put(&p, (const void *)(uintptr_t)d[k].a, 8 * (size_t)d[k].n);
+            if (d[k].b) put(&p, (const void *)(uintptr_t)d[k].b, 8 * (size_t)d[k].n);
+        }
+        lp->who[k] = I;
+        lp->set[k] = (int)(d[k].set != 0);
+        uint32_t m = 0;
+        while (m < lp->nmembers && lp->members[m] != I) m++;
+        if (m == lp->nmembers) lp->members[lp->nmembers++] = I;
+    }
+    lp->ncalls = ncalls;
+    lp->host = h;
+    lp->first = first;
+    if (settle(first) > 1 || flush(first, GSI_LOOP_DEFINE) > 1) {
+        loop_free(lp);
+        return NULL;
+    }
+    lp->id = S->state;
+    lp->next = h->loops;
+    h->loops = lp;
+    return lp;
+}
+
+/* The loop of these calls (`descs`: ncalls LoopCallDesc, the first ntorn the torn sets) iterated
+ * in the host of their instances: NULL when they are not all in one live host, or the loop
+ * does not fit a message (the master then iterates it call by call). */
+EXPORT void *gsiso_loop_define(uint32_t ncalls, uint32_t ntorn, const int64_t *descs,
+                               double tolerance, int max_iterations) {
+    pthread_mutex_lock(&lock);
+    HostLoop *lp = define_loop(ncalls, ntorn, (const LoopCallDesc *)descs, tolerance, max_iterations);
+    pthread_mutex_unlock(&lock);
+    return lp;
+}
+
+/* One iteration to convergence at the current point, with the FMI signature of fmi2GetReal so
+ * that the executor calls it as one action (the arguments after the loop are unused). Returns
+ * fmi2OK when it converged, or stopped at a non-finite value (the executor's finiteness checks
+ * after it find it where the master's iteration would have stopped); a member's failure
+ * returns its status, blamed on it (gsiso_blame); no convergence: fmi2Error, with
+ * gsiso_loop_outcome saying so. The values end as the master's iteration leaves them. */
+static fmi2Status loop_run(HostLoop *lp) {
+    Inst *first = lp->first;
+    Host *h = lp->host;
+    if (h->state != ALIVE) return dead(first);
+    { fmi2Status q_ = settle(first); if (q_ > 1) return q_; }
+    gsi_slot *S = first->S;
+    for (uint32_t k = 0; k < lp->nL; k++) S->rval[k] = *lp->L[k];
+    for (uint32_t k = 0; k < lp->nD; k++) S->rval[lp->nL + k] = *lp->D[k];
+    S->state = lp->id;
+    S->flag1 = -1;
+    S->flag2 = GSI_LOOP_FAILED;
+    lp->outcome = GSI_LOOP_FAILED;
+    lp->failed = -1;
+    fmi2Status s = flush(first, GSI_LOOP_RUN);
+    if (h->state != ALIVE) return s > 1 ? s : 4;
+    for (uint32_t m = 0; m < lp->nmembers; m++)       /* a member's messages not yet replayed */
+        if (lp->members[m]->S->log_len) replay(lp->members[m]);
+    if (S->status == GSI_NOT_RUN) return s;          /* a queued call before it failed */
+    for (uint32_t k = 0; k < lp->nL; k++) if (lp->written[k]) *lp->L[k] = S->rval[k];
+    for (uint32_t k = 0; k < lp->nD; k++) *lp->D[k] = S->rval[lp->nL + k];
+    lp->outcome = S->flag2;
+    lp->failed = S->flag1;
+    lp->iterations = (int)S->n;
+    lp->residual = S->x;
+    for (uint32_t m = 0; m < lp->nmembers; m++) {
+        Inst *I = lp->members[m];
+        invalidate_all(I);
+        if (lp->outcome == GSI_LOOP_CONVERGED) {
+            if (I->S->fresh & GSI_FRESH_VALUES) memset(I->valid, 1, I->n_cached);
+            if (I->S->fresh & GSI_FRESH_DERIVS) memset(I->dvalid, 1, I->cfg.n_out);
+        }
+    }
+    if (lp->outcome == GSI_LOOP_FAILED && lp->failed >= 0 && (uint32_t)lp->failed < lp->ncalls) {
+        Inst *who = lp->who[lp->failed];
+        set_blame(who, lp->set[lp->failed] ? GSI_SET_REAL : GSI_GET_REAL, S->status);
+        return S->status > 1 ? S->status : 3;
+    }
+    if (lp->outcome == GSI_LOOP_NOT_CONVERGED) return 3;
+    return s;
+}
+
+EXPORT fmi2Status gsiso_loop_run(void *loop, const uint32_t *vr, size_t n, double *value) {
+    (void)vr; (void)n; (void)value;
+    LOCKED(fmi2Status, loop_run(loop));
+}
+
+/* What the executor calls in place of each get of a loop iterated in a host: the value is
+ * already where the get would have put it; the executor checks that it is finite. */
+EXPORT fmi2Status gsiso_loop_read(void *c, const uint32_t *vr, size_t n, double *value) {
+    (void)c; (void)vr; (void)n; (void)value;
+    return 0;
+}
+
+/* The last request's outcome (GSI_LOOP_*), iterations and residual. */
+EXPORT int gsiso_loop_outcome(void *loop, int *iterations, double *residual) {
+    HostLoop *lp = loop;
+    pthread_mutex_lock(&lock);
+    int outcome = lp->outcome;
+    *iterations = lp->iterations;
+    *residual = lp->residual;
+    pthread_mutex_unlock(&lock);
+    return outcome;
+}
+
 static void host_release(Host *h) {
     for (Host **p = &hosts; *p; p = &(*p)->next)
         if (*p == h) {
@@ -473,6 +711,10 @@ static void host_release(Host *h) {
             break;
         }
     if (h->R) munmap(h->R, GSI_REGION_BYTES);
+    for (HostLoop *lp = h->loops, *next; lp; lp = next) {
+        next = lp->next;
+        loop_free(lp);
+    }
     free(h);
 }
 
@@ -892,15 +1134,29 @@ static fmi2Status get_int(Inst *I, int op, const uint32_t vr[], size_t n, int32_
     return s;
 }
 
+/* Queued like fmi2SetReal (the queue runs the Real, then the Integer, then the Boolean sets):
+ * the order among variables of different types is not observable before the next call that
+ * needs an answer, which flushes them all. */
 static fmi2Status set_int(Inst *I, int op, const uint32_t vr[], size_t n, const int32_t value[]) {
+    gsi_slot *S = I->S;
     if (I->host->state != ALIVE) return dead(I);
     { fmi2Status q_ = settle(I); if (q_ > 1) return q_; }
     if (too_many(I, n, op_name(op))) return 3;
-    memcpy(I->S->vr, vr, sizeof(uint32_t) * n);
-    memcpy(I->S->ival, value, sizeof(int32_t) * n);
-    I->S->n = (uint32_t)n;
+    int boolean = op == GSI_SET_BOOLEAN;
+    uint32_t *count = boolean ? &S->n_pbool : &S->n_pint;
+    fmi2Status s = make_room(I, *count, n);
+    if (s > 1) return s;
+    uint32_t *qvr = boolean ? S->pbool_vr : S->pint_vr;
+    int32_t *qval = boolean ? S->pbool_val : S->pint_val;
+    for (size_t i = 0; i < n; i++) {
+        uint32_t k = 0;
+        while (k < *count && qvr[k] != vr[i]) k++;
+        qvr[k] = vr[i];
+        qval[k] = value[i];
+        if (k == *count) (*count)++;
+    }
     invalidate_all(I);       /* value references are unique per type only: no Real input lookup */
-    return flush(I, op);
+    return enqueue(I);
 }
 
 EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const uint32_t vr[], size_t n, int32_t value[]) {
@@ -932,8 +1188,9 @@ static fmi2Status do_step(Inst *I, double t, double h, int noSetPrior) {
     invalidate_all(I);
     enqueue(I);
     /* the host's last instance to step: its message goes now, the host steps them all while
-     * the master goes on (other FMUs' steps); the reply is taken in at the next call */
-    if (++I->host->nsteps == I->host->live) post(I->host, NULL);
+     * the master goes on (other FMUs' steps); the reply is taken in at the next call. A host
+     * that iterates a loop keeps them for the loop's message: the loop needs them first */
+    if (++I->host->nsteps == I->host->live && !I->host->loops) post(I->host, NULL);
     return 0;
 }
 

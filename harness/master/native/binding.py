@@ -166,6 +166,8 @@ class Program:
         self.dsegments: list[Segment] = []
         self.loops: list = []
         self.dloops: list = []
+        self.hosted: set[int] = set()        # value segments iterated in an FMU host
+        self.host_loops: list = []
         self.ranges: dict[str, tuple[int, int]] = {}
         self.steppers: list[Stepper] = []
         self.row_capacity = row_capacity
@@ -231,16 +233,38 @@ class Program:
         self.ranges[name] = (first, len(actions))
         return first, len(actions)
 
-    def value_pass(self, segments, jacobi_sets, jacobi_gets) -> None:
+    def value_pass(self, segments, jacobi_sets, jacobi_gets, host_loop=None) -> None:
+        """`host_loop(loop, torn, body)`: a `hostloop.HostLoop` that iterates that loop in the
+        host process of its FMUs, or None (the executor iterates it)."""
         def kind(a):
             return GET_REAL if a[7] == "fmi2GetReal" else SET_REAL
         for loop, torn, body in segments:
+            hosted = host_loop(loop, torn, body) if host_loop is not None and loop else None
+            if hosted is not None:
+                self._hosted_segment(hosted, loop, torn + body)
+                continue
             t0, nt = self._add("", [self._value_action(a, kind(a)) for a in torn])
             b0, nb = self._add("", [self._value_action(a, kind(a)) for a in body])
             self.segments.append(Segment(int(loop is not None), t0, nt, b0, nb))
             self.loops.append(loop)
         self._add("jsets", [self._value_action(a, SET_REAL) for a in jacobi_sets])
         self._add("jgets", [self._value_action(a, GET_REAL) for a in jacobi_gets])
+
+    def _hosted_segment(self, hosted, loop, actions) -> None:
+        """A loop iterated in its host: a plain segment of the shim's one call for the whole
+        iteration, then a no-op read per get of the loop, so that the executor checks the
+        values the host returned as it checks its own reads."""
+        run_fn, read_fn = hosted.functions
+        run = Action(fn=run_fn, handle=hosted.handle, n=0, kind=GET_REAL,
+                     id=self._meta_id(hosted, "fmi2GetReal", False), slot=-1)
+        self.access[run.id] = (hosted.handle, frozenset(), frozenset())
+        reads = [self._value_action((ctypes.c_void_p(read_fn),) + a[1:], GET_REAL)
+                 for a in actions if a[7] == "fmi2GetReal"]
+        b0, nb = self._add("", [run] + reads)
+        self.hosted.add(len(self.segments))
+        self.segments.append(Segment(0, b0, 0, b0, nb))
+        self.loops.append(loop)
+        self.host_loops.append(hosted)
 
     def derivative_pass(self, segments, jacobi_sets, jacobi_gets) -> None:
         for loop, torn, body in segments:
@@ -294,22 +318,22 @@ class Program:
         def segment_tasks(sg):
             return list(range(sg.torn0, sg.body0 + sg.nbody))
 
-        def segment_lists(segments):
+        def segment_lists(segments, hosted=frozenset()):
             out = []
-            for sg in segments:
-                if sg.loop and iterate:
+            for g, sg in enumerate(segments):
+                if (sg.loop and iterate) or g in hosted:
                     out.append(-1)
                 else:
                     out.append(self._plist(segment_tasks(sg)))
             return np.array(out or [-1], dtype=np.int32)
-        self._seg_pl = segment_lists(self.segments)
+        self._seg_pl = segment_lists(self.segments, self.hosted)
         self._dseg_pl = segment_lists(self.dsegments)
         for name in ("jsets", "jgets", "jdsets", "jdgets"):
             first, count = self.ranges.get(name, (0, 0))
             self._lists[name] = self._plist(list(range(first, first + count)))
         self._lists["steppers"] = self._plist([-1 - i for i in range(len(self.steppers))])
         passes = self.segments + (self.dsegments if extrapolate else [])
-        if not jacobi and not (iterate and any(sg.loop for sg in passes)):
+        if not jacobi and not self.hosted and not (iterate and any(sg.loop for sg in passes)):
             tasks = [-1 - i for i in range(len(self.steppers))]
             for sg in passes:
                 tasks += segment_tasks(sg)
