@@ -62,19 +62,41 @@ class NullRecorder:
         self.t0 = self.t1 = None
 
     def open(self, names):
-        self.t0 = (time.perf_counter(), _cpu(), _messages())
+        self.t0 = (time.perf_counter(), _cpu(), _messages(), _profile())
 
     def write(self, t, row):
         pass
 
     def close(self):
-        self.t1 = (time.perf_counter(), _cpu(), _messages())
+        self.t1 = (time.perf_counter(), _cpu(), _messages(), _profile())
 
 
 def _messages() -> int:
     """Messages sent to isolation hosts so far (0 before any isolated instance)."""
     from harness.fmu import isolation
     return isolation.messages() if isolation.shim_library.cache_info().currsize else 0
+
+
+def _profile() -> dict[str, float]:
+    """The shim's timings of the messages so far (zeros unless --profile)."""
+    from harness.fmu import isolation
+    if not isolation.shim_library.cache_info().currsize:
+        return dict.fromkeys(isolation.PROFILE_KEYS, 0.0)
+    return isolation.profile()
+
+
+def profile_text(p: dict[str, float]) -> str:
+    """Per message: the host's wake-up, its work, the master's work meanwhile, its wait, the
+    reply's latency (us), and the share of the waits that ended in a futex sleep."""
+    n = p["messages"]
+    if not n:
+        return ""
+    us = {k: p[k] / n * 1e6 for k in ("wake", "host_work", "master_ahead", "master_wait", "reply")}
+    return (f"per message: host wake-up {us['wake']:.1f} us, host work {us['host_work']:.1f}, "
+            f"master's own work meanwhile {us['master_ahead']:.1f}, master waits "
+            f"{us['master_wait']:.1f}, reply seen after {us['reply']:.1f}; host asleep for "
+            f"{p['host_slept'] / n:.0%}, master for {p['master_slept'] / n:.0%}; spinning chosen "
+            f"{p['spin_decisions']:.0f} of {p['decisions']:.0f} times")
 
 
 def _cpu() -> float:
@@ -94,6 +116,7 @@ def timed(system: System) -> tuple[float, float]:
     cpu = _cpu()
     steps = round((system.options.stop - system.options.start) / system.options.step)
     timed.messages = (rec.t1[2] - rec.t0[2]) / steps
+    timed.profile = {k: rec.t1[3][k] - rec.t0[3][k] for k in rec.t0[3]}
     return (rec.t1[0] - rec.t0[0]) / steps, (cpu - rec.t0[1]) / steps
 
 
@@ -138,6 +161,8 @@ def compare(label: str, make, repeat: int) -> None:
     for _ in range(repeat):
         for mode in runs:
             runs[mode].append(timed(make(mode)))
+            if mode == "process":
+                prof = timed.profile
     med = {m: (statistics.median(w for w, _ in r), statistics.median(c for _, c in r))
            for m, r in runs.items()}
     (w0, c0), (w1, c1) = med["none"], med["process"]
@@ -148,7 +173,10 @@ def compare(label: str, make, repeat: int) -> None:
     print(f"  overhead     {(w1 - w0) * 1e6:8.2f} us per isolated FMU-step (wall), "
           f"{(c1 - c0) * 1e6:.2f} us (CPU); target < 20 us")
     spread = [w * 1e6 for w, _ in runs["process"]]
-    print(f"  isolated wall per run (us/step): {', '.join(f'{s:.1f}' for s in spread)}")
+    print(f"  isolated wall per run (us/step): {', '.join(f'{s:.1f}' for s in spread)}; "
+          f"{timed.messages:.2f} messages per step")
+    if profile_text(prof):
+        print(f"  last isolated run, {profile_text(prof)}")
 
 
 def vendor_plant(folder: Path, n: int, stop: float) -> System:
@@ -175,12 +203,14 @@ def compare_plant(folder: Path, n: int, stop: float, repeat: int) -> None:
         peers += (("isolated, a host each", "auto", True),)
     runs: dict[str, list[tuple[float, float]]] = {label: [] for label, _, _ in peers}
     sent: dict[str, int] = {}
+    profiles: dict[str, str] = {}
     for _ in range(repeat):                  # alternating: the same load for every peer
         for label, mode, own in peers:
             o = replace(system.options, isolation=mode, host_per_instance=own)
             runs[label].append(timed(replace(system, options=o)))
             if mode != "none":
                 sent[label] = timed.messages
+                profiles[label] = profile_text(timed.profile)
     base = statistics.median(w for w, _ in runs["in-process"])
     for label, _, _ in peers:
         wall = statistics.median(w for w, _ in runs[label])
@@ -188,6 +218,8 @@ def compare_plant(folder: Path, n: int, stop: float, repeat: int) -> None:
         per = f"   {sent[label]:6.2f} messages per step" if label in sent else ""
         print(f"  {label:24s} {wall * steps / sim:8.2f} s per simulated s wall   "
               f"{cpu * steps / sim:8.2f} CPU   {wall / base:5.2f}x in-process{per}")
+        if profiles.get(label):
+            print(f"    last run, {profiles[label]}")
     print("  target (issue 26): isolated, shared hosts within 1.3x of in-process")
 
 
@@ -200,7 +232,12 @@ def main() -> None:
     ap.add_argument("--plants", type=int, nargs="*", default=[50, 200], choices=[10, 50, 200])
     ap.add_argument("--plant-stop", type=float, default=0.1)
     ap.add_argument("--plant-repeat", type=int, default=3)
+    ap.add_argument("--profile", action="store_true",
+                    help="time each message to the hosts (wake-up, work, waits) and print it")
     args = ap.parse_args()
+    if args.profile:
+        import os
+        os.environ["GRIDSYNC_ISOLATION_PROFILE"] = "1"
     with tempfile.TemporaryDirectory() as tmp:
         for n in args.plants:
             compare_plant(Path(tmp), n, args.plant_stop, args.plant_repeat)

@@ -197,8 +197,11 @@ class Master:
         self._jacobi_sets, self._jacobi_gets = vp.sets, vp.gets
         self._tc, self._hc, self._one = c_double(), c_double(), c_int(1)
         self._jacobi = self.options.coupling == "jacobi"
+        # isolated FMUs step first: the last of a host's instances to queue its step sends the
+        # host its message, and the host steps them while this process steps the others (the
+        # steps of one point are independent: their order changes no result)
         self._steppers = [(u.instance.lib.raw_fmi2DoStep, u.instance.handle, u.instance)
-                          for u in self._units.values()]
+                          for u in sorted(self._units.values(), key=lambda u: not u.isolated)]
         self._recording.bind(self.values)
         self._extrapolate = False
         self._dsegments, self._jacobi_dsets, self._jacobi_dgets = [], [], []

@@ -78,6 +78,8 @@ def shim_library():
     dll.gsiso_messages.argtypes = []
     dll.gsiso_host_instances.restype = c_int
     dll.gsiso_host_instances.argtypes = [c_void_p]
+    dll.gsiso_profile.restype = None
+    dll.gsiso_profile.argtypes = [POINTER(c_double)]
     dll.gsiso_loop_define.restype = c_void_p
     dll.gsiso_loop_define.argtypes = [c_uint32, c_uint32, c_void_p, c_double, c_int]
     dll.gsiso_loop_outcome.restype = c_int
@@ -183,6 +185,25 @@ def loop_outcome(handle) -> tuple[int, int, float]:
 def messages() -> int:
     """Messages the shim has sent to host processes (all instances, since it was loaded)."""
     return shim_library()._dll.gsiso_messages()
+
+
+PROFILE_KEYS = ("messages", "wake", "host_work", "master_ahead", "master_wait", "reply",
+                "host_slept", "master_slept", "decisions", "spin_decisions")
+
+
+def profile() -> dict[str, float]:
+    """Where the messages' time went since the shim was loaded, summed (s; counts for
+    `messages` and the two `*_slept`), with $GRIDSYNC_ISOLATION_PROFILE=1 in the environment
+    when the hosts started (else zeros): `wake` from the master's post to the host beginning
+    the message, `host_work` the host running it, `master_ahead` the master's own work
+    between posting and waiting for the reply, `master_wait` its wait, `reply` from the
+    host's reply to the master seeing it; `host_slept` / `master_slept`: messages whose wait
+    ended in a futex sleep rather than a spin; `decisions` whether to spin (the shim measures
+    both ways every few thousand messages), `spin_decisions` of them for spinning (these two
+    are counted without $GRIDSYNC_ISOLATION_PROFILE too)."""
+    out = (c_double * 10)()
+    shim_library()._dll.gsiso_profile(out)
+    return dict(zip(PROFILE_KEYS, out))
 
 
 def host_instances(handle) -> int:

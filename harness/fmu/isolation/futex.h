@@ -29,39 +29,51 @@ static inline void gsi_post(volatile uint32_t *seq, volatile uint32_t *waiting) 
 
 static inline double gsi_now(void);
 
-/* How long a side spins before it sleeps, adapted to what spinning achieved: a sleeping process
- * takes tens of microseconds to wake up, more than a small FMU's whole step, but on a machine
- * with no idle core spinning only delays the other side, so the budget halves after each spin
- * that was in vain and grows after each that caught the answer (with an occasional probe from
- * zero). */
-typedef struct { double budget, max; unsigned misses; } gsi_spin;
+/* How long a side spins before it sleeps, from how long its waits took: a sleeping process
+ * takes tens of microseconds to wake up (more in a virtual machine, where the idle core is
+ * halted), more than a small FMU's whole step, so a wait that is expected to end within the
+ * spin limit spins, about 1.5 times the expected wait; a longer one (the other side's work, or
+ * a machine whose cores are all taken, where spinning only delays the other side and the
+ * measured waits grow) sleeps at once. `est` follows the measured waits (after a sleep:
+ * including the wake-up), quickly down and more slowly up, so one long pause (the master
+ * back in Python) does not stop the spinning for long. */
+typedef struct { double est, max; unsigned sleeps; } gsi_spin;
 
 static inline void gsi_spin_init(gsi_spin *sp, double max_s) {
-    sp->budget = sp->max = max_s > 0 ? max_s : 0;
-    sp->misses = 0;
+    sp->max = max_s > 0 ? max_s : 0;
+    sp->est = sp->max / 2;
+    sp->sleeps = 0;
+}
+
+static inline void gsi_spin_learn(gsi_spin *sp, double waited) {
+    if (waited < sp->est) sp->est = waited + (sp->est - waited) * 0.5;
+    else sp->est += (waited - sp->est) * 0.25;
 }
 
 /* Wait until *seq != old, or `slice_ns` passed after the spin (0: no limit). 1 when it
- * changed, 0 on timeout; `sp` NULL: no spin. */
+ * changed while spinning, 2 when it changed after a sleep, 0 on timeout; `sp` NULL: no spin. */
 static inline int gsi_wait(volatile uint32_t *seq, volatile uint32_t *waiting, uint32_t old,
                            gsi_spin *sp, long long slice_ns) {
+    double t0 = 0;
     if (sp && sp->max > 0) {
-        double budget = sp->budget;
-        if (budget == 0 && ++sp->misses % 64 == 0) budget = 2e-6;
+        t0 = gsi_now();
+        double budget = sp->est < sp->max ? 1.5 * sp->est + 2e-6 : 0;
+        if (budget > sp->max) budget = sp->max;
+        /* a probe now and then: the waits measured after a sleep include the wake-up, which
+         * alone may exceed the limit in a virtual machine */
+        if (budget == 0 && ++sp->sleeps % 32 == 0) budget = 4e-6;
         if (budget > 0) {
-            double until = gsi_now() + budget;
+            double until = t0 + budget;
             for (;;) {
                 for (int i = 0; i < 32; i++) {
                     if (gsi_load(seq) != old) {
-                        budget = budget * 2 + 1e-6;
-                        sp->budget = budget < sp->max ? budget : sp->max;
+                        gsi_spin_learn(sp, gsi_now() - t0);
                         return 1;
                     }
                     gsi_cpu_relax();
                 }
                 if (gsi_now() > until) break;
             }
-            sp->budget = budget < 1e-6 ? 0 : budget / 2;
         }
     }
     gsi_store(waiting, 1);
@@ -80,7 +92,8 @@ static inline int gsi_wait(volatile uint32_t *seq, volatile uint32_t *waiting, u
         }
     }
     gsi_store(waiting, 0);
-    return changed;
+    if (changed && sp && sp->max > 0) gsi_spin_learn(sp, gsi_now() - t0);
+    return changed ? 2 : 0;
 }
 
 static inline double gsi_now(void) {

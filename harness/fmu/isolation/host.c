@@ -202,7 +202,7 @@ static const char *status_name(int s) { return s >= 0 && s <= 5 ? STATUS[s] : "a
 
 static void begin(int32_t slot, int32_t op) {
     H->current_op = op;
-    H->call_start = gsi_now();
+    if (H->timed) H->call_start = gsi_now();    /* a clock read per call costs a tiny FMU 20 % */
     __atomic_store_n(&H->current, slot, __ATOMIC_SEQ_CST);
 }
 
@@ -608,10 +608,19 @@ int main(int argc, char **argv) {
     gsi_spin spin;
     gsi_spin_init(&spin, H->spin_s);
     for (;;) {
-        gsi_wait(&H->req_seq, &H->req_waiting, seen, &spin, 0);
+        int how = gsi_wait(&H->req_seq, &H->req_waiting, seen,
+                           gsi_load(&H->no_spin) ? NULL : &spin, 0);
         seen = gsi_load(&H->req_seq);
         int had = live;
+        double t0 = H->profile ? gsi_now() : 0;
         serve_batch();
+        if (H->profile) {
+            H->t_start = t0;
+            H->t_done = gsi_now();
+            H->sum_wake += t0 - H->t_post;
+            H->sum_work += H->t_done - t0;
+            H->host_sleeps += how == 2;
+        }
         int last = had > 0 && live == 0;
         gsi_post(&H->rep_seq, &H->rep_waiting);
         if (last) return 0;            /* the last instance was freed */

@@ -84,7 +84,14 @@ typedef struct {
     int32_t current;                 /* the slot whose FMU call runs now (-1: none) */
     int32_t current_op;              /* ... and which call (GSI_*) */
     uint32_t pad;
-    double call_start;               /* CLOCK_MONOTONIC s when that call began */
+    double call_start;               /* CLOCK_MONOTONIC s when that call began (when timed) */
+    uint32_t timed;                  /* the shim checks calls against a step_timeout */
+    uint32_t no_spin;                /* the shim measured that spinning loses: sleep at once */
+    /* timings of the messages when the shim asks (gsiso_profile): CLOCK_MONOTONIC s when the
+     * last one was posted, when the host began it and when it was done; the host's sums */
+    uint32_t profile, host_sleeps;   /* host_sleeps: messages the host was asleep for (futex) */
+    double t_post, t_start, t_done;
+    double sum_wake, sum_work;       /* t_start - t_post, t_done - t_start */
     uint32_t batch[2 * GSI_SLOTS];   /* slot index | GSI_OP_ENTRY */
 } gsi_hdr;
 

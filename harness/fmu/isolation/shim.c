@@ -90,6 +90,10 @@ struct Host {
     double timeout;
     gsi_spin spin;
     struct HostLoop *loops;          /* the algebraic loops iterated in this host */
+    int adaptive;                    /* measure whether spinning pays (adapt) */
+    uint32_t adapt_count;
+    double adapt_t0, adapt_time[2];  /* wall of the blocks that spun / slept */
+    uint32_t decisions, spins;       /* decisions taken, how many for spinning */
 };
 
 static pthread_mutex_t lock = PTHREAD_RECURSIVE_MUTEX_INITIALIZER_NP;
@@ -97,11 +101,19 @@ static Host *hosts;
 static Config pending;
 static int have_pending;
 static int failed_state, failed_detail;   /* how the host of the last failed fmi2Instantiate ended */
-static const double SPIN_S = 50e-6;   /* max spin of either side; $GRIDSYNC_ISOLATION_SPIN_US */
+static const double SPIN_S = 50e-6;   /* max spin of a host; $GRIDSYNC_ISOLATION_SPIN_US */
+static const double MASTER_SPIN = 4;  /* the master's, in SPIN_S; $GRIDSYNC_ISOLATION_WAIT_US */
 static const long long SLICE_NS = 20000000LL;   /* how often a silent host is checked on */
 
-/* the first failure of a queued call (or a host's death), until its instance goes */
 static uint64_t messages;           /* sent to hosts, for the benchmarks */
+static int profiling = -1;          /* $GRIDSYNC_ISOLATION_PROFILE: time the messages (-1: unread) */
+static struct {                     /* the master's side of the timings (gsiso_profile) */
+    double ahead, wait, reply, count, sleeps;
+    double wake, work, host_sleeps;  /* the hosts' sums of the hosts already gone */
+    double decisions, spins;         /* adapt's decisions, and those for spinning */
+} prof;
+
+/* the first failure of a queued call (or a host's death), until its instance goes */
 
 static struct {
     Inst *inst;
@@ -248,6 +260,35 @@ static void ended(Host *h, int st, Inst *fallback, int fallback_op) {
     if (who) set_blame(who, op, 4);
 }
 
+/* Whether spinning pays, measured like the native pool's threads (executor.c): spinning saves
+ * the wake-ups when each side has a core, and costs the other side its core when the machine
+ * has none to spare. Every ADAPT_RUN messages, ADAPT_MEASURE messages alternate in blocks of
+ * ADAPT_BLOCK between spinning (both sides, bounded by gsi_spin) and sleeping at once, timed
+ * from post to post (the whole cycle: the master's work, the host's, both wake-ups); the
+ * rest runs the faster way. */
+#define ADAPT_BLOCK 16
+#define ADAPT_MEASURE 256
+#define ADAPT_RUN 4096
+
+static void adapt(Host *h, double now) {
+    uint32_t k = h->adapt_count++;
+    if (k < ADAPT_MEASURE) {
+        if (k % ADAPT_BLOCK == 0) {
+            if (k > 0) h->adapt_time[h->H->no_spin] += now - h->adapt_t0;
+            h->adapt_t0 = now;
+            gsi_store(&h->H->no_spin, (k / ADAPT_BLOCK) % 2);
+        }
+    } else if (k == ADAPT_MEASURE) {
+        h->adapt_time[h->H->no_spin] += now - h->adapt_t0;
+        gsi_store(&h->H->no_spin, h->adapt_time[1] < h->adapt_time[0]);
+        h->spins += h->H->no_spin == 0;
+        h->decisions++;
+    } else if (k >= ADAPT_MEASURE + ADAPT_RUN) {
+        h->adapt_count = 0;
+        h->adapt_time[0] = h->adapt_time[1] = 0;
+    }
+}
+
 /* Send h's queue (and `req`'s request entry when req is not NULL). */
 static void post(Host *h, Inst *req) {
     gsi_hdr *H = h->H;
@@ -258,6 +299,9 @@ static void post(Host *h, Inst *req) {
     h->sent = n;
     h->old_seq = gsi_load(&H->rep_seq);
     messages++;
+    double now = gsi_now();
+    if (h->adaptive) adapt(h, now);
+    if (H->profile) H->t_post = now;
     gsi_post(&H->req_seq, &H->req_waiting);
 }
 
@@ -265,12 +309,22 @@ static void post(Host *h, Inst *req) {
  * `req`: the instance of the request entry (NULL: none); `op`: its request. */
 static void collect(Host *h, Inst *req, int op) {
     gsi_hdr *H = h->H;
-    gsi_spin *spin = &h->spin;
+    gsi_spin *spin = h->H->no_spin ? NULL : &h->spin;
     Inst *first = req;               /* blamed when the host dies between calls */
     for (uint32_t k = 0; k < h->sent && !first; k++) first = h->inst[H->batch[k] & ~GSI_OP_ENTRY];
     if (!req && first) op = first->S->step_pending ? GSI_DO_STEP : GSI_SET_REAL;
+    double t_collect = H->profile ? gsi_now() : 0;
     for (;;) {
-        if (gsi_wait(&H->rep_seq, &H->rep_waiting, h->old_seq, spin, SLICE_NS)) break;
+        int how = gsi_wait(&H->rep_seq, &H->rep_waiting, h->old_seq, spin, SLICE_NS);
+        if (how && H->profile) {
+            double seen = gsi_now(), done = H->t_done;
+            prof.ahead += t_collect - H->t_post;
+            prof.wait += seen - t_collect;
+            prof.reply += seen - (done > t_collect ? done : t_collect);
+            prof.count += 1;
+            prof.sleeps += how == 2;
+        }
+        if (how) break;
         spin = NULL;
         int st;
         if (waitpid(h->pid, &st, WNOHANG) == h->pid) {
@@ -704,13 +758,42 @@ EXPORT int gsiso_loop_outcome(void *loop, int *iterations, double *residual) {
     return outcome;
 }
 
+/* Where the messages' time went, summed over all of them since the shim was loaded (with
+ * $GRIDSYNC_ISOLATION_PROFILE=1, else zeros): out[0] messages timed, [1] from the post to the
+ * host beginning it (its wake-up), [2] the host's work, [3] the master's own work between its
+ * post and its wait for the reply, [4] the master's wait, [5] from the host's reply to the
+ * master seeing it, [6] messages the host slept for, [7] replies the master slept for, [8]
+ * decisions whether to spin (adapt), [9] of them for spinning. */
+EXPORT void gsiso_profile(double *out) {
+    pthread_mutex_lock(&lock);
+    double wake = prof.wake, work = prof.work, sleeps = prof.host_sleeps;
+    for (Host *h = hosts; h; h = h->next) {
+        wake += h->H->sum_wake;
+        work += h->H->sum_work;
+        sleeps += h->H->host_sleeps;
+    }
+    out[0] = prof.count; out[1] = wake; out[2] = work; out[3] = prof.ahead; out[4] = prof.wait;
+    out[5] = prof.reply; out[6] = sleeps; out[7] = prof.sleeps;
+    double decisions = prof.decisions, spins = prof.spins;
+    for (Host *h = hosts; h; h = h->next) decisions += h->decisions, spins += h->spins;
+    out[8] = decisions; out[9] = spins;
+    pthread_mutex_unlock(&lock);
+}
+
 static void host_release(Host *h) {
     for (Host **p = &hosts; *p; p = &(*p)->next)
         if (*p == h) {
             *p = h->next;
             break;
         }
-    if (h->R) munmap(h->R, GSI_REGION_BYTES);
+    if (h->R) {
+        prof.wake += h->H->sum_wake;
+        prof.work += h->H->sum_work;
+        prof.host_sleeps += h->H->host_sleeps;
+        prof.decisions += h->decisions;
+        prof.spins += h->spins;
+        munmap(h->R, GSI_REGION_BYTES);
+    }
     for (HostLoop *lp = h->loops, *next; lp; lp = next) {
         next = lp->next;
         loop_free(lp);
@@ -788,8 +871,21 @@ static Host *spawn(Inst *I, Config *cf) {
     h->H = h->R;
     const char *spin_env = getenv("GRIDSYNC_ISOLATION_SPIN_US");
     h->H->spin_s = spin_env && *spin_env ? atof(spin_env) * 1e-6 : SPIN_S;
+    h->H->timed = cf->timeout > 0;
+    /* $GRIDSYNC_ISOLATION_ADAPT=0: always spin (within gsi_spin's bounds) */
+    const char *adapt_env = getenv("GRIDSYNC_ISOLATION_ADAPT");
+    h->adaptive = !(adapt_env && strcmp(adapt_env, "0") == 0);
     h->H->current = -1;
-    gsi_spin_init(&h->spin, h->H->spin_s);
+    if (profiling < 0) {
+        const char *p = getenv("GRIDSYNC_ISOLATION_PROFILE");
+        profiling = p && *p && strcmp(p, "0") != 0;
+    }
+    h->H->profile = (uint32_t)profiling;
+    /* the master waits for the host's work (a plant's converters: tens of microseconds) on a
+     * core of its own, so it spins longer than the host waits for the master */
+    const char *wait_env = getenv("GRIDSYNC_ISOLATION_WAIT_US");
+    gsi_spin_init(&h->spin, wait_env && *wait_env ? atof(wait_env) * 1e-6
+                                                  : h->H->spin_s * MASTER_SPIN);
     char fdtext[32];
     snprintf(fdtext, sizeof fdtext, "%d", fd);
     char *argv[] = {cf->host, fdtext, cf->binary, cf->label, NULL};
