@@ -3,7 +3,9 @@
  * y' = (u - y) / T (explicit Euler, 10 substeps per step), z = k u (direct feedthrough).
  * Misbehaviour on demand, from parameters: crash_at (segfault in fmi2DoStep once t >= crash_at),
  * hang_at (never returns from fmi2DoStep), error_at (fmi2Error with a logged reason),
- * exit_at (the process exits), all off when negative; $ACME_CRASH_ON_INSTANTIATE: a segfault
+ * exit_at (the process exits), all off when negative; in fmi2GetReal of z once the FMU's time
+ * t >= get_error_at (fmi2Error with a logged reason) or get_crash_at (a segfault); from
+ * t >= k_at on, z = k_after u; $ACME_CRASH_ON_INSTANTIATE: a segfault
  * in fmi2Instantiate. Built with ACME_ONCE defined, its state is static, as in binaries that
  * declare canBeInstantiatedOnlyOncePerProcess: a second instance in one process is refused;
  * otherwise each instance has its own.
@@ -25,7 +27,8 @@ typedef struct {
     void *componentEnvironment;
 } fmi2CallbackFunctions;
 
-enum { U, Y, Z, T, CRASH_AT, HANG_AT, ERROR_AT, K, EXIT_AT, NV };
+enum { U, Y, Z, T, CRASH_AT, HANG_AT, ERROR_AT, K, EXIT_AT, GET_ERROR_AT, GET_CRASH_AT, K_AT,
+       K_AFTER, NV };
 
 typedef struct {
     int used;
@@ -71,7 +74,8 @@ EXPORT fmi2Component fmi2Instantiate(const char *name, int type, const char *gui
     M.cb = *cb;
     snprintf(M.name, sizeof M.name, "%s", name);
     M.v[T] = 0.01; M.v[CRASH_AT] = -1; M.v[HANG_AT] = -1; M.v[ERROR_AT] = -1; M.v[K] = 2.0;
-    M.v[EXIT_AT] = -1;
+    M.v[EXIT_AT] = -1; M.v[GET_ERROR_AT] = -1; M.v[GET_CRASH_AT] = -1; M.v[K_AT] = -1;
+    M.v[K_AFTER] = 2.0;
     return cur;
 }
 
@@ -94,11 +98,18 @@ EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) { cur = c; return 
 EXPORT fmi2Status fmi2Terminate(fmi2Component c) { cur = c; return 0; }
 EXPORT fmi2Status fmi2Reset(fmi2Component c) { cur = c; return 0; }
 
+static int due(int which, double t);
+
 EXPORT fmi2Status fmi2GetReal(fmi2Component c, const unsigned *vr, size_t n, double *value) {
     cur = c;
     for (size_t i = 0; i < n; i++) {
         if (vr[i] >= NV) return 3;
-        value[i] = vr[i] == Z ? M.v[K] * M.v[U] : M.v[vr[i]];
+        if (vr[i] == Z && due(GET_CRASH_AT, M.time)) *(volatile int *)0 = 1;
+        if (vr[i] == Z && due(GET_ERROR_AT, M.time)) {
+            say(3, "logStatusError", "acme: output stage fault at t = %g s", M.time);
+            return 3;
+        }
+        value[i] = vr[i] == Z ? (due(K_AT, M.time) ? M.v[K_AFTER] : M.v[K]) * M.v[U] : M.v[vr[i]];
     }
     return 0;
 }

@@ -21,6 +21,10 @@ _VARIABLES = [  # name, causality, variability, start
     ("error_at", "parameter", "fixed", -1.0),
     ("k", "parameter", "fixed", 2.0),
     ("exit_at", "parameter", "fixed", -1.0),
+    ("get_error_at", "parameter", "fixed", -1.0),
+    ("get_crash_at", "parameter", "fixed", -1.0),
+    ("k_at", "parameter", "fixed", -1.0),
+    ("k_after", "parameter", "fixed", 2.0),
 ]
 
 

@@ -1,0 +1,171 @@
+"""An algebraic loop whose FMUs all live in one host process is iterated inside that host
+(harness/master/native/hostloop.py, the shim's gsiso_loop_run): the same values, to the bit,
+as the executor's own iteration in-process, one message per communication point, and its
+failures as in-process (a member's failed call, no convergence, a non-finite value: the same
+message and rows; a host that dies mid-iteration: exit 3, the instance named). A loop with an
+in-process member keeps the executor's iteration."""
+from __future__ import annotations
+
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from harness.fmu import isolation
+from harness.master.engine import Master
+
+from test_failures import run, summary
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from isolation_overhead import loop_system  # noqa: E402  (the benchmark's crane-like loop)
+
+
+class Rows:
+    """Every row of the run, and the messages sent to hosts while it stepped."""
+
+    def open(self, names):
+        self.rows = []
+        self.sent = isolation.messages() if isolation.shim_library.cache_info().currsize else 0
+
+    def write(self, t, row):
+        self.rows.append([t, *row])
+
+    def close(self):
+        if isolation.shim_library.cache_info().currsize:
+            self.sent = isolation.messages() - self.sent
+
+
+def _run(fmu: Path, isolation_mode: str, steps: int = 300, **params):
+    system = loop_system(fmu, steps, isolation_mode)
+    comps = tuple(replace(c, parameters={**c.parameters, **params.get(c.name, {})})
+                  for c in system.components)
+    system = replace(system, components=comps, options=replace(system.options, output_interval=None))
+    master = Master(system)
+    rec = Rows()
+    master.run(rec)
+    return master, np.array(rec.rows), rec.sent / steps
+
+
+def test_a_loop_in_one_host_is_iterated_there_bit_identical_one_message_per_point(acme):
+    # from t = 0.01 s on, acme2's gain changes: the loop iterates to a new fixed point
+    params = {"acme2": {"k_at": 0.01, "k_after": 2.5}}
+    local, rows_in, _ = _run(acme, "none", **params)
+    hosted, rows_iso, per_point = _run(acme, "process", **params)
+    assert any(n.startswith("loops: acme2.z -> acme1.u -> acme1.z -> acme2.u -> acme2.z iterated "
+                            "in the process of its isolated FMUs") for n in hosted.notes)
+    assert not any(n.startswith("loops:") for n in local.notes)
+    assert rows_in.shape == (301, 5)
+    np.testing.assert_array_equal(rows_iso, rows_in)
+    # the fixed point moved at t = 0.01 s: u1 = 1 / (1 - 0.09 k1 k2)
+    assert rows_in[-1, 1:].tolist() != rows_in[50, 1:].tolist()
+    # the queued steps and the iteration travel in one message
+    assert per_point == 1.0
+
+
+def test_a_loop_with_an_in_process_member_keeps_the_executors_iteration(acme):
+    system = loop_system(acme, 200, "process")
+    comps = (system.components[0], replace(system.components[1], isolation="none"))
+    system = replace(system, components=comps, options=replace(system.options, output_interval=None,
+                                                               isolation="auto"))
+    master = Master(system)
+    rec = Rows()
+    master.run(rec)
+    assert not any(n.startswith("loops:") for n in master.notes)
+    _, reference, _ = _run(acme, "none", steps=200)
+    np.testing.assert_array_equal(np.array(rec.rows), reference)
+    assert rec.sent / 200 > 1.5            # one message per read of acme1's output
+
+
+def loop_scenario(folder: Path, fmu: Path, acme2: dict, simulation: str = "") -> Path:
+    """The benchmark's loop as a scenario: u1 = 1 + 0.3 z2, u2 = 0.3 z1, 1 s in steps of 1 ms."""
+    body = ", ".join(f"{k} = {v!r}" for k, v in acme2.items())
+    path = folder / "loop.toml"
+    path.write_text(f"""[[components]]
+name = "acme1"
+fmu = "{fmu}"
+
+[[components]]
+name = "acme2"
+fmu = "{fmu}"
+parameters = {{ {body} }}
+
+[[connections]]
+from = "acme2.z"
+to = "acme1.u"
+gain = 0.3
+offset = 1.0
+
+[[connections]]
+from = "acme1.z"
+to = "acme2.u"
+gain = 0.3
+
+[simulation]
+stop = 1.0
+step = 1e-3
+algebraic_loops = "iterate"
+initialization = "none"
+{simulation}
+""")
+    return path
+
+
+def _both(tmp_path, capsys, acme, acme2: dict, simulation: str = ""):
+    """(status, error text, results.csv bytes) isolated and in-process."""
+    out = []
+    for mode in ("process", "none"):
+        folder = tmp_path / mode
+        folder.mkdir()
+        sent = isolation.messages() if isolation.shim_library.cache_info().currsize else 0
+        status, err = run(capsys, loop_scenario(folder, acme, acme2, simulation), folder / "out",
+                          "--isolation", mode)
+        if mode == "process":
+            # the loop went to the host: one message per point after about 110 for the
+            # instantiation and the first point (iterated call by call), against at least four
+            # per point call by call (two iterations of a read of each member)
+            points = summary(folder / "out")["rows"]
+            assert isolation.messages() - sent < 1.5 * points + 120
+        out.append((status, err, (folder / "out" / "results.csv").read_bytes()))
+    return out
+
+
+def _failure(err: str) -> str:
+    return err.split("run failed: ")[1].split(";")[0]
+
+
+@pytest.mark.parametrize("acme2, simulation, expected", [
+    ({"get_error_at": 0.25},  "",
+     "acme2: fmi2GetReal returned fmi2Error at t = 0.25 s: [Error/logStatusError] acme: output "
+     "stage fault at t = 0.25 s"),
+    ({"k_at": 0.3, "k_after": 20.0}, "", "algebraic loop acme2.z -> acme1.u -> acme1.z -> acme2.u "
+     "-> acme2.z did not converge at t = 0.3 s in 50 iterations"),
+    ({"k_at": 0.4, "k_after": float("inf")}, "", "acme2.z"),
+], ids=["member-error", "no-convergence", "non-finite"])
+def test_a_failure_inside_the_hosts_iteration_is_reported_as_in_process(tmp_path, capsys, acme,
+                                                                         acme2, simulation,
+                                                                         expected):
+    (status, err, rows), (status_in, err_in, rows_in) = _both(tmp_path, capsys, acme, acme2,
+                                                              simulation)
+    assert status == status_in != 0, (err, err_in)
+    assert expected in _failure(err), err
+    assert _failure(err) == _failure(err_in)
+    assert rows == rows_in
+
+
+def test_a_host_that_dies_mid_iteration_names_the_instance(tmp_path, capsys, acme):
+    status, err = run(capsys, loop_scenario(tmp_path, acme, {"get_crash_at": 0.5}),
+                      tmp_path / "out")
+    assert status == 3, err
+    assert "acme2: fmi2GetReal returned fmi2Fatal" in err
+    assert "during fmi2GetReal of acme2" in err
+    assert "all 2 instances served by that process are lost with it" in err
+    ref = tmp_path / "ref"
+    ref.mkdir()
+    status, err_in = run(capsys, loop_scenario(ref, acme, {}), ref / "out", "--isolation", "none")
+    assert status == 0, err_in
+    kept = (tmp_path / "out" / "results.csv").read_bytes().splitlines()
+    assert len(kept) == summary(tmp_path / "out")["rows"] + 1 >= 400
+    assert kept == (ref / "out" / "results.csv").read_bytes().splitlines()[:len(kept)]
