@@ -30,9 +30,13 @@ typedef struct {
 enum { U, Y, Z, T, CRASH_AT, HANG_AT, ERROR_AT, K, EXIT_AT, GET_ERROR_AT, GET_CRASH_AT, K_AT,
        K_AFTER, NV };
 
+enum { MODE, NI };          /* Integer variables */
+enum { ENABLE, NB };        /* Boolean variables */
+
 typedef struct {
     int used;
     double v[NV];
+    int iv[NI], bv[NB];
     double time;
     fmi2CallbackFunctions cb;
     char name[256];
@@ -121,17 +125,31 @@ EXPORT fmi2Status fmi2SetReal(fmi2Component c, const unsigned *vr, size_t n, con
     }
     return 0;
 }
+/* Integer `mode` and Boolean `enable`: stored and read back; another value reference is an
+ * error with a logged reason */
+static fmi2Status ints(int *store, int count, const char *what, const unsigned *vr, size_t n,
+                       int *get, const int *set) {
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] >= (unsigned)count) {
+            say(3, "logStatusError", "acme: no %s variable with value reference %u", what, vr[i]);
+            return 3;
+        }
+        if (get) get[i] = store[vr[i]];
+        else store[vr[i]] = set[i];
+    }
+    return 0;
+}
 EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const unsigned *vr, size_t n, int *v) {
-    cur = c; (void)vr; (void)v; return n ? 3 : 0;
+    cur = c; return ints(M.iv, NI, "Integer", vr, n, v, NULL);
 }
 EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const unsigned *vr, size_t n, const int *v) {
-    cur = c; (void)vr; (void)v; return n ? 3 : 0;
+    cur = c; return ints(M.iv, NI, "Integer", vr, n, NULL, v);
 }
 EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const unsigned *vr, size_t n, int *v) {
-    cur = c; (void)vr; (void)v; return n ? 3 : 0;
+    cur = c; return ints(M.bv, NB, "Boolean", vr, n, v, NULL);
 }
 EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, const unsigned *vr, size_t n, const int *v) {
-    cur = c; (void)vr; (void)v; return n ? 3 : 0;
+    cur = c; return ints(M.bv, NB, "Boolean", vr, n, NULL, v);
 }
 
 static int due(int which, double t) { return M.v[which] >= 0 && t >= M.v[which] - 1e-12; }

@@ -35,6 +35,10 @@ def model_description(once: bool) -> str:
         real = f'<Real start="{start!r}"/>' if start is not None else "<Real/>"
         rows.append(f'    <ScalarVariable name="{name}" valueReference="{vr}" causality="{causality}" '
                     f'variability="{variability}"{initial}>{real}</ScalarVariable>')
+    rows.append('    <ScalarVariable name="mode" valueReference="0" causality="parameter" '
+                'variability="tunable"><Integer start="0"/></ScalarVariable>')
+    rows.append('    <ScalarVariable name="enable" valueReference="0" causality="parameter" '
+                'variability="tunable"><Boolean start="false"/></ScalarVariable>')
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="AcmeConverter" guid="{{acme-0001}}"
   generationTool="Acme FMU SDK 1.0" variableNamingConvention="flat">
