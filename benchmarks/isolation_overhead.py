@@ -1,7 +1,7 @@
 """Cost of running an FMU in its own process: time per FMU-step, isolated minus in-process.
 
     python benchmarks/isolation_overhead.py [--steps 20000] [--repeat 5] [--no-case-a]
-                                            [--plants 50 200] [--plant-stop 0.1]
+                                            [--plants 50 200] [--plant-stop 0.1] [--profile]
 
 - "acme" is the vendor-like converter of the isolation tests (tests/isolation/acme_converter.c,
   hand-written FMI 2.0, built here with the system compiler): one instance whose output y is
@@ -9,9 +9,10 @@
   fmi2DoStep; input extrapolation "hold". Isolated, that is one round trip per step (the set
   travels with the step, the step's reply carries y).
 - "loop": two acme instances in an algebraic loop (z = k u feeds through), iterated to the
-  fixed point at each communication point, like the two FMUs of the crane demo. Gauss-Seidel:
-  every iteration reads an output after setting the input it depends on, so each read is one
-  message to the (shared) host. Target (issue 26): within 3x of in-process.
+  fixed point at each communication point, like the two FMUs of the crane demo. Both live in
+  one host, which iterates the loop itself: one message per point, the queued steps in it
+  (harness/fmu/isolation/README.md, *Algebraic loops*). Target (issue 26): within 3x of
+  in-process.
 - "Case A" (unless --no-case-a) is scenarios/case_a_ffc.toml with the reference converter vsc1
   isolated or not (grid and network in-process): the reference VSC declares output
   derivatives, so with linear input extrapolation each step costs two round trips (the output
@@ -33,6 +34,9 @@ step of each, and their difference (the overhead per isolated FMU-step); CPU tim
 the parent plus the host processes (getrusage of this process and its reaped children), which
 other load on a shared machine inflates less than wall time.
 Target (issue 12): under 20 us per FMU-step on top of in-process.
+`--profile` times every message to the hosts and prints, per message of the last isolated
+run: the host's wake-up, its work, the master's own work meanwhile, the master's wait, the
+reply's latency, the share of waits that slept, and how often the shim chose to spin.
 """
 from __future__ import annotations
 
@@ -156,7 +160,7 @@ def case_a_system(steps: int, isolation: str) -> System:
                    options=replace(o, stop=o.start + steps * o.step, output_interval=None))
 
 
-def compare(label: str, make, repeat: int) -> None:
+def compare(label: str, make, repeat: int, target: str = "") -> None:
     runs = {"none": [], "process": []}
     for _ in range(repeat):
         for mode in runs:
@@ -177,6 +181,8 @@ def compare(label: str, make, repeat: int) -> None:
           f"{timed.messages:.2f} messages per step")
     if profile_text(prof):
         print(f"  last isolated run, {profile_text(prof)}")
+    if target:
+        print(f"  target {target}")
 
 
 def vendor_plant(folder: Path, n: int, stop: float) -> System:
@@ -250,7 +256,8 @@ def main() -> None:
                 lambda mode: acme_system(fmu, args.steps, mode), args.repeat)
         steps = min(args.steps, 4000)
         compare(f"loop of two acme (iterated each step), {steps} steps, median of {args.repeat}",
-                lambda mode: loop_system(fmu, steps, mode), args.repeat)
+                lambda mode: loop_system(fmu, steps, mode), args.repeat,
+                "(issue 26): isolated within 3x of in-process")
     if not args.no_case_a:
         steps = min(args.steps, 4000)
         compare(f"Case A, vsc1 isolated or not (linear extrapolation), {steps} steps, "

@@ -11,7 +11,8 @@
  * slot's entry in the batch, followed by a refresh of the outputs it reads; a slot whose call
  * needs an answer has a second entry, last, that runs its request `op`. The batch stops at the
  * first entry that fails (a status above fmi2Warning): later entries get GSI_NOT_RUN, except
- * fmi2FreeInstance, which always runs.
+ * fmi2FreeInstance, which always runs. A loop's iteration is a request (GSI_LOOP_RUN) of its
+ * first member's slot that calls the other members' instances too.
  */
 #ifndef GSI_PROTOCOL_H
 #define GSI_PROTOCOL_H

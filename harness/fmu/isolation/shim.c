@@ -7,8 +7,8 @@
  * gsiso_configure with the host executable, the real binary and what to cache: the outputs, the
  * inputs and which outputs depend on which inputs (ModelStructure).
  *
- * Calls are pipelined: fmi2SetReal, fmi2SetRealInputDerivatives and fmi2DoStep are queued and
- * return at once; the first call that needs an answer (a read the cache cannot serve, or any
+ * Calls are pipelined: fmi2SetReal, fmi2SetInteger, fmi2SetBoolean, fmi2SetRealInputDerivatives
+ * and fmi2DoStep are queued and return at once; the first call that needs an answer (a read the cache cannot serve, or any
  * other call) sends one message to every host with queued work, then collects the replies. Each
  * queue's reply carries the values the master reads after a step: the outputs (and their first
  * derivatives), plus the other variables it was seen reading once initialized, so fmi2GetReal is
@@ -20,6 +20,9 @@
  * makes the call return fmi2Fatal with a logged message naming the FMU file, the process, the
  * signal or exit status and the instance it was running; every instance of that host is lost.
  * Every entry point holds one lock: instances may be called from several threads.
+ *
+ * An iterated algebraic loop whose calls all go to instances of one host is iterated in that
+ * host (gsiso_loop_define, gsiso_loop_run: one message per point instead of one per read).
  */
 #define _GNU_SOURCE
 #include <fcntl.h>

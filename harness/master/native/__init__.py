@@ -32,7 +32,12 @@ same calls in the same order, every buffer the same values. Calls of pinned inst
 not known to be safe to call from several threads: `Master`) are always made on the caller's
 thread. Iterated algebraic loops and the recording's reads run on the caller, in order.
 
-Modules: `executor.c` (the C source), `binding` (its build, structures, the program).
+An iterated loop whose FMUs are all isolated in one host process is iterated in that host
+(`hostloop`: the loop's segment becomes one call of the isolation shim, with the same calls,
+arithmetic and convergence test; failures are raised as this executor raises them).
+
+Modules: `executor.c` (the C source), `binding` (its build, structures, the program),
+`hostloop` (loops iterated in an isolation host).
 """
 from __future__ import annotations
 
