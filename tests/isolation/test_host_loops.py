@@ -65,6 +65,22 @@ def test_a_loop_in_one_host_is_iterated_there_bit_identical_one_message_per_poin
     assert per_point == 1.0
 
 
+def test_a_loop_in_a_host_runs_on_the_callers_thread_with_a_pool(acme):
+    # threads = 2 and thread-safe members: the pool runs the steps, the loop's one call stays
+    # in order on the caller, after them
+    system = loop_system(acme, 200, "process")
+    comps = tuple(replace(c, thread_safe=True) for c in system.components)
+    system = replace(system, components=comps,
+                     options=replace(system.options, output_interval=None, threads=2))
+    master = Master(system)
+    rec = Rows()
+    master.run(rec)
+    assert any(n.startswith("loops:") for n in master.notes)
+    assert master._native.program.pool is not None
+    _, reference, _ = _run(acme, "none", steps=200)
+    np.testing.assert_array_equal(np.array(rec.rows), reference)
+
+
 def test_a_loop_with_an_in_process_member_keeps_the_executors_iteration(acme):
     system = loop_system(acme, 200, "process")
     comps = (system.components[0], replace(system.components[1], isolation="none"))
