@@ -136,15 +136,18 @@ def acme_system(fmu: Path, steps: int, isolation: str) -> System:
 def loop_system(fmu: Path, steps: int, isolation: str) -> System:
     """Two acme instances in an algebraic loop (z = k u is direct feedthrough): u1 = 1 + 0.3 z2,
     u2 = 0.3 z1, iterated to the fixed point at every communication point (the shape of the
-    crane demo's two FMUs)."""
+    crane demo's two FMUs). `isolation` "each": isolated, a host per instance."""
     h = 1e-4
+    own = isolation == "each"
+    isolation = "process" if own else isolation
     return System(
         (Component("acme1", fmu, {"u": 0.0}, isolation=isolation),
          Component("acme2", fmu, {"u": 0.0}, isolation=isolation)),
         (Connection("acme2.z", "acme1.u", gain=0.3, offset=1.0),
          Connection("acme1.z", "acme2.u", gain=0.3)),
         options=Options(stop=steps * h, step=h, output_interval=steps * h, initialization="none",
-                        input_extrapolation="hold", algebraic_loops="iterate"))
+                        input_extrapolation="hold", algebraic_loops="iterate",
+                        host_per_instance=own))
 
 
 def case_a_system(steps: int, isolation: str) -> System:
@@ -160,13 +163,20 @@ def case_a_system(steps: int, isolation: str) -> System:
                    options=replace(o, stop=o.start + steps * o.step, output_interval=None))
 
 
-def compare(label: str, make, repeat: int, target: str = "") -> None:
+def compare(label: str, make, repeat: int, target: str = "", each: bool = False) -> None:
+    """`each`: a third peer, isolated with a host per instance (`make("each")`), where a loop's
+    members span two hosts and the executor iterates it call by call, as before the in-host
+    iteration."""
     runs = {"none": [], "process": []}
+    if each:
+        runs["each"] = []
     for _ in range(repeat):
         for mode in runs:
             runs[mode].append(timed(make(mode)))
             if mode == "process":
-                prof = timed.profile
+                prof, sent = timed.profile, timed.messages
+            elif mode == "each":
+                sent_each = timed.messages
     med = {m: (statistics.median(w for w, _ in r), statistics.median(c for _, c in r))
            for m, r in runs.items()}
     (w0, c0), (w1, c1) = med["none"], med["process"]
@@ -178,7 +188,12 @@ def compare(label: str, make, repeat: int, target: str = "") -> None:
           f"{(c1 - c0) * 1e6:.2f} us (CPU); target < 20 us")
     spread = [w * 1e6 for w, _ in runs["process"]]
     print(f"  isolated wall per run (us/step): {', '.join(f'{s:.1f}' for s in spread)}; "
-          f"{timed.messages:.2f} messages per step")
+          f"{sent:.2f} messages per step")
+    if each:
+        w2, c2 = med["each"]
+        print(f"  a host each  {w2 * 1e6:8.2f} us/step wall   {c2 * 1e6:8.2f} us/step CPU "
+              f"(iterated call by call)   {w2 / w0:.2f}x in-process, {sent_each:.2f} messages "
+              "per step")
     if profile_text(prof):
         print(f"  last isolated run, {profile_text(prof)}")
     if target:
@@ -257,7 +272,7 @@ def main() -> None:
         steps = min(args.steps, 4000)
         compare(f"loop of two acme (iterated each step), {steps} steps, median of {args.repeat}",
                 lambda mode: loop_system(fmu, steps, mode), args.repeat,
-                "(issue 26): isolated within 3x of in-process")
+                "(issue 26): isolated within 3x of in-process", each=True)
     if not args.no_case_a:
         steps = min(args.steps, 4000)
         compare(f"Case A, vsc1 isolated or not (linear extrapolation), {steps} steps, "
