@@ -2,6 +2,7 @@
 
     python benchmarks/isolation_overhead.py [--steps 20000] [--repeat 5] [--no-case-a]
                                             [--plants 50 200] [--plant-stop 0.1] [--profile]
+                                            [--spin-modes]
 
 - "acme" is the vendor-like converter of the isolation tests (tests/isolation/acme_converter.c,
   hand-written FMI 2.0, built here with the system compiler): one instance whose output y is
@@ -34,7 +35,8 @@ step of each, and their difference (the overhead per isolated FMU-step); CPU tim
 the parent plus the host processes (getrusage of this process and its reaped children), which
 other load on a shared machine inflates less than wall time.
 Target (issue 12): under 20 us per FMU-step on top of in-process.
-`--profile` times every message to the hosts and prints, per message of the last isolated
+`--spin-modes` runs the plants' shared hosts also with spinning forced on and off (the shim
+otherwise measures which is faster). `--profile` times every message to the hosts and prints, per message of the last isolated
 run: the host's wake-up, its work, the master's own work meanwhile, the master's wait, the
 reply's latency, the share of waits that slept, and how often the shim chose to spin.
 """
@@ -213,31 +215,54 @@ def vendor_plant(folder: Path, n: int, stop: float) -> System:
     return check_system(loaded, compile_scenario(loaded)).system
 
 
-def compare_plant(folder: Path, n: int, stop: float, repeat: int) -> None:
+#: --spin-modes: the shared-host peer again with the spin forced on or off (environment of the
+#: shim when a host starts: harness/fmu/isolation/README.md, *Waiting: spin or sleep*)
+SPIN_MODES = (("shared hosts, always spin", {"GRIDSYNC_ISOLATION_ADAPT": "0"}),
+              ("shared hosts, never spin", {"GRIDSYNC_ISOLATION_SPIN_US": "0",
+                                            "GRIDSYNC_ISOLATION_WAIT_US": "0"}))
+
+
+def _with_env(env: dict[str, str], run):
+    import os
+    saved = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)
+    try:
+        return run()
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def compare_plant(folder: Path, n: int, stop: float, repeat: int, spin_modes: bool = False) -> None:
     system = vendor_plant(folder, n, stop)
     sim = stop - system.options.start
     steps = round(sim / system.options.step)
     print(f"plant of {n} vendor-style converters, {sim:g} s simulated, median of {repeat}:")
     # "auto": the default, the vendor converters isolated, grid and network in-process
-    peers = (("in-process", "none", False), ("isolated, shared hosts", "auto", False))
+    peers = (("in-process", "none", False, {}), ("isolated, shared hosts", "auto", False, {}))
+    if spin_modes:
+        peers += tuple((label, "auto", False, env) for label, env in SPIN_MODES)
     if n <= 50:                              # the previous design, slow: only the small plant
-        peers += (("isolated, a host each", "auto", True),)
-    runs: dict[str, list[tuple[float, float]]] = {label: [] for label, _, _ in peers}
+        peers += (("isolated, a host each", "auto", True, {}),)
+    runs: dict[str, list[tuple[float, float]]] = {label: [] for label, _, _, _ in peers}
     sent: dict[str, int] = {}
     profiles: dict[str, str] = {}
     for _ in range(repeat):                  # alternating: the same load for every peer
-        for label, mode, own in peers:
+        for label, mode, own, env in peers:
             o = replace(system.options, isolation=mode, host_per_instance=own)
-            runs[label].append(timed(replace(system, options=o)))
+            runs[label].append(_with_env(env, lambda: timed(replace(system, options=o))))
             if mode != "none":
                 sent[label] = timed.messages
                 profiles[label] = profile_text(timed.profile)
     base = statistics.median(w for w, _ in runs["in-process"])
-    for label, _, _ in peers:
+    for label, _, _, _ in peers:
         wall = statistics.median(w for w, _ in runs[label])
         cpu = statistics.median(c for _, c in runs[label])
         per = f"   {sent[label]:6.2f} messages per step" if label in sent else ""
-        print(f"  {label:24s} {wall * steps / sim:8.2f} s per simulated s wall   "
+        print(f"  {label:26s} {wall * steps / sim:8.2f} s per simulated s wall   "
               f"{cpu * steps / sim:8.2f} CPU   {wall / base:5.2f}x in-process{per}")
         if profiles.get(label):
             print(f"    last run, {profiles[label]}")
@@ -253,6 +278,8 @@ def main() -> None:
     ap.add_argument("--plants", type=int, nargs="*", default=[50, 200], choices=[10, 50, 200])
     ap.add_argument("--plant-stop", type=float, default=0.1)
     ap.add_argument("--plant-repeat", type=int, default=3)
+    ap.add_argument("--spin-modes", action="store_true",
+                    help="the plants' shared hosts also with spinning forced on and off")
     ap.add_argument("--profile", action="store_true",
                     help="time each message to the hosts (wake-up, work, waits) and print it")
     args = ap.parse_args()
@@ -261,7 +288,7 @@ def main() -> None:
         os.environ["GRIDSYNC_ISOLATION_PROFILE"] = "1"
     with tempfile.TemporaryDirectory() as tmp:
         for n in args.plants:
-            compare_plant(Path(tmp), n, args.plant_stop, args.plant_repeat)
+            compare_plant(Path(tmp), n, args.plant_stop, args.plant_repeat, args.spin_modes)
     if args.no_acme:
         return
     with tempfile.TemporaryDirectory() as tmp:
