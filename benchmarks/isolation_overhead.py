@@ -1,7 +1,8 @@
 """Cost of running an FMU in its own process: time per FMU-step, isolated minus in-process.
 
     python benchmarks/isolation_overhead.py [--steps 20000] [--repeat 5] [--no-case-a]
-                                            [--plants 50 200] [--plant-stop 0.1]
+                                            [--plants 50 200] [--plant-stop 0.1] [--profile]
+                                            [--spin-modes]
 
 - "acme" is the vendor-like converter of the isolation tests (tests/isolation/acme_converter.c,
   hand-written FMI 2.0, built here with the system compiler): one instance whose output y is
@@ -9,9 +10,10 @@
   fmi2DoStep; input extrapolation "hold". Isolated, that is one round trip per step (the set
   travels with the step, the step's reply carries y).
 - "loop": two acme instances in an algebraic loop (z = k u feeds through), iterated to the
-  fixed point at each communication point, like the two FMUs of the crane demo. Gauss-Seidel:
-  every iteration reads an output after setting the input it depends on, so each read is one
-  message to the (shared) host. Target (issue 26): within 3x of in-process.
+  fixed point at each communication point, like the two FMUs of the crane demo. Both live in
+  one host, which iterates the loop itself: one message per point, the queued steps in it
+  (harness/fmu/isolation/README.md, *Algebraic loops*). Target (issue 26): within 3x of
+  in-process.
 - "Case A" (unless --no-case-a) is scenarios/case_a_ffc.toml with the reference converter vsc1
   isolated or not (grid and network in-process): the reference VSC declares output
   derivatives, so with linear input extrapolation each step costs two round trips (the output
@@ -33,6 +35,10 @@ step of each, and their difference (the overhead per isolated FMU-step); CPU tim
 the parent plus the host processes (getrusage of this process and its reaped children), which
 other load on a shared machine inflates less than wall time.
 Target (issue 12): under 20 us per FMU-step on top of in-process.
+`--spin-modes` runs the plants' shared hosts also with spinning forced on and off (the shim
+otherwise measures which is faster). `--profile` times every message to the hosts and prints, per message of the last isolated
+run: the host's wake-up, its work, the master's own work meanwhile, the master's wait, the
+reply's latency, the share of waits that slept, and how often the shim chose to spin.
 """
 from __future__ import annotations
 
@@ -62,19 +68,41 @@ class NullRecorder:
         self.t0 = self.t1 = None
 
     def open(self, names):
-        self.t0 = (time.perf_counter(), _cpu(), _messages())
+        self.t0 = (time.perf_counter(), _cpu(), _messages(), _profile())
 
     def write(self, t, row):
         pass
 
     def close(self):
-        self.t1 = (time.perf_counter(), _cpu(), _messages())
+        self.t1 = (time.perf_counter(), _cpu(), _messages(), _profile())
 
 
 def _messages() -> int:
     """Messages sent to isolation hosts so far (0 before any isolated instance)."""
     from harness.fmu import isolation
     return isolation.messages() if isolation.shim_library.cache_info().currsize else 0
+
+
+def _profile() -> dict[str, float]:
+    """The shim's timings of the messages so far (zeros unless --profile)."""
+    from harness.fmu import isolation
+    if not isolation.shim_library.cache_info().currsize:
+        return dict.fromkeys(isolation.PROFILE_KEYS, 0.0)
+    return isolation.profile()
+
+
+def profile_text(p: dict[str, float]) -> str:
+    """Per message: the host's wake-up, its work, the master's work meanwhile, its wait, the
+    reply's latency (us), and the share of the waits that ended in a futex sleep."""
+    n = p["messages"]
+    if not n:
+        return ""
+    us = {k: p[k] / n * 1e6 for k in ("wake", "host_work", "master_ahead", "master_wait", "reply")}
+    return (f"per message: host wake-up {us['wake']:.1f} us, host work {us['host_work']:.1f}, "
+            f"master's own work meanwhile {us['master_ahead']:.1f}, master waits "
+            f"{us['master_wait']:.1f}, reply seen after {us['reply']:.1f}; host asleep for "
+            f"{p['host_slept'] / n:.0%}, master for {p['master_slept'] / n:.0%}; spinning chosen "
+            f"{p['spin_decisions']:.0f} of {p['decisions']:.0f} times")
 
 
 def _cpu() -> float:
@@ -94,6 +122,7 @@ def timed(system: System) -> tuple[float, float]:
     cpu = _cpu()
     steps = round((system.options.stop - system.options.start) / system.options.step)
     timed.messages = (rec.t1[2] - rec.t0[2]) / steps
+    timed.profile = {k: rec.t1[3][k] - rec.t0[3][k] for k in rec.t0[3]}
     return (rec.t1[0] - rec.t0[0]) / steps, (cpu - rec.t0[1]) / steps
 
 
@@ -109,15 +138,18 @@ def acme_system(fmu: Path, steps: int, isolation: str) -> System:
 def loop_system(fmu: Path, steps: int, isolation: str) -> System:
     """Two acme instances in an algebraic loop (z = k u is direct feedthrough): u1 = 1 + 0.3 z2,
     u2 = 0.3 z1, iterated to the fixed point at every communication point (the shape of the
-    crane demo's two FMUs)."""
+    crane demo's two FMUs). `isolation` "each": isolated, a host per instance."""
     h = 1e-4
+    own = isolation == "each"
+    isolation = "process" if own else isolation
     return System(
         (Component("acme1", fmu, {"u": 0.0}, isolation=isolation),
          Component("acme2", fmu, {"u": 0.0}, isolation=isolation)),
         (Connection("acme2.z", "acme1.u", gain=0.3, offset=1.0),
          Connection("acme1.z", "acme2.u", gain=0.3)),
         options=Options(stop=steps * h, step=h, output_interval=steps * h, initialization="none",
-                        input_extrapolation="hold", algebraic_loops="iterate"))
+                        input_extrapolation="hold", algebraic_loops="iterate",
+                        host_per_instance=own))
 
 
 def case_a_system(steps: int, isolation: str) -> System:
@@ -133,11 +165,20 @@ def case_a_system(steps: int, isolation: str) -> System:
                    options=replace(o, stop=o.start + steps * o.step, output_interval=None))
 
 
-def compare(label: str, make, repeat: int) -> None:
+def compare(label: str, make, repeat: int, target: str = "", each: bool = False) -> None:
+    """`each`: a third peer, isolated with a host per instance (`make("each")`), where a loop's
+    members span two hosts and the executor iterates it call by call, as before the in-host
+    iteration."""
     runs = {"none": [], "process": []}
+    if each:
+        runs["each"] = []
     for _ in range(repeat):
         for mode in runs:
             runs[mode].append(timed(make(mode)))
+            if mode == "process":
+                prof, sent = timed.profile, timed.messages
+            elif mode == "each":
+                sent_each = timed.messages
     med = {m: (statistics.median(w for w, _ in r), statistics.median(c for _, c in r))
            for m, r in runs.items()}
     (w0, c0), (w1, c1) = med["none"], med["process"]
@@ -148,7 +189,17 @@ def compare(label: str, make, repeat: int) -> None:
     print(f"  overhead     {(w1 - w0) * 1e6:8.2f} us per isolated FMU-step (wall), "
           f"{(c1 - c0) * 1e6:.2f} us (CPU); target < 20 us")
     spread = [w * 1e6 for w, _ in runs["process"]]
-    print(f"  isolated wall per run (us/step): {', '.join(f'{s:.1f}' for s in spread)}")
+    print(f"  isolated wall per run (us/step): {', '.join(f'{s:.1f}' for s in spread)}; "
+          f"{sent:.2f} messages per step")
+    if each:
+        w2, c2 = med["each"]
+        print(f"  a host each  {w2 * 1e6:8.2f} us/step wall   {c2 * 1e6:8.2f} us/step CPU "
+              f"(iterated call by call)   {w2 / w0:.2f}x in-process, {sent_each:.2f} messages "
+              "per step")
+    if profile_text(prof):
+        print(f"  last isolated run, {profile_text(prof)}")
+    if target:
+        print(f"  target {target}")
 
 
 def vendor_plant(folder: Path, n: int, stop: float) -> System:
@@ -164,30 +215,57 @@ def vendor_plant(folder: Path, n: int, stop: float) -> System:
     return check_system(loaded, compile_scenario(loaded)).system
 
 
-def compare_plant(folder: Path, n: int, stop: float, repeat: int) -> None:
+#: --spin-modes: the shared-host peer again with the spin forced on or off (environment of the
+#: shim when a host starts: harness/fmu/isolation/README.md, *Waiting: spin or sleep*)
+SPIN_MODES = (("shared hosts, always spin", {"GRIDSYNC_ISOLATION_ADAPT": "0"}),
+              ("shared hosts, never spin", {"GRIDSYNC_ISOLATION_SPIN_US": "0",
+                                            "GRIDSYNC_ISOLATION_WAIT_US": "0"}))
+
+
+def _with_env(env: dict[str, str], run):
+    import os
+    saved = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)
+    try:
+        return run()
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def compare_plant(folder: Path, n: int, stop: float, repeat: int, spin_modes: bool = False) -> None:
     system = vendor_plant(folder, n, stop)
     sim = stop - system.options.start
     steps = round(sim / system.options.step)
     print(f"plant of {n} vendor-style converters, {sim:g} s simulated, median of {repeat}:")
     # "auto": the default, the vendor converters isolated, grid and network in-process
-    peers = (("in-process", "none", False), ("isolated, shared hosts", "auto", False))
+    peers = (("in-process", "none", False, {}), ("isolated, shared hosts", "auto", False, {}))
+    if spin_modes:
+        peers += tuple((label, "auto", False, env) for label, env in SPIN_MODES)
     if n <= 50:                              # the previous design, slow: only the small plant
-        peers += (("isolated, a host each", "auto", True),)
-    runs: dict[str, list[tuple[float, float]]] = {label: [] for label, _, _ in peers}
+        peers += (("isolated, a host each", "auto", True, {}),)
+    runs: dict[str, list[tuple[float, float]]] = {label: [] for label, _, _, _ in peers}
     sent: dict[str, int] = {}
+    profiles: dict[str, str] = {}
     for _ in range(repeat):                  # alternating: the same load for every peer
-        for label, mode, own in peers:
+        for label, mode, own, env in peers:
             o = replace(system.options, isolation=mode, host_per_instance=own)
-            runs[label].append(timed(replace(system, options=o)))
+            runs[label].append(_with_env(env, lambda: timed(replace(system, options=o))))
             if mode != "none":
                 sent[label] = timed.messages
+                profiles[label] = profile_text(timed.profile)
     base = statistics.median(w for w, _ in runs["in-process"])
-    for label, _, _ in peers:
+    for label, _, _, _ in peers:
         wall = statistics.median(w for w, _ in runs[label])
         cpu = statistics.median(c for _, c in runs[label])
         per = f"   {sent[label]:6.2f} messages per step" if label in sent else ""
-        print(f"  {label:24s} {wall * steps / sim:8.2f} s per simulated s wall   "
+        print(f"  {label:26s} {wall * steps / sim:8.2f} s per simulated s wall   "
               f"{cpu * steps / sim:8.2f} CPU   {wall / base:5.2f}x in-process{per}")
+        if profiles.get(label):
+            print(f"    last run, {profiles[label]}")
     print("  target (issue 26): isolated, shared hosts within 1.3x of in-process")
 
 
@@ -200,10 +278,17 @@ def main() -> None:
     ap.add_argument("--plants", type=int, nargs="*", default=[50, 200], choices=[10, 50, 200])
     ap.add_argument("--plant-stop", type=float, default=0.1)
     ap.add_argument("--plant-repeat", type=int, default=3)
+    ap.add_argument("--spin-modes", action="store_true",
+                    help="the plants' shared hosts also with spinning forced on and off")
+    ap.add_argument("--profile", action="store_true",
+                    help="time each message to the hosts (wake-up, work, waits) and print it")
     args = ap.parse_args()
+    if args.profile:
+        import os
+        os.environ["GRIDSYNC_ISOLATION_PROFILE"] = "1"
     with tempfile.TemporaryDirectory() as tmp:
         for n in args.plants:
-            compare_plant(Path(tmp), n, args.plant_stop, args.plant_repeat)
+            compare_plant(Path(tmp), n, args.plant_stop, args.plant_repeat, args.spin_modes)
     if args.no_acme:
         return
     with tempfile.TemporaryDirectory() as tmp:
@@ -213,7 +298,8 @@ def main() -> None:
                 lambda mode: acme_system(fmu, args.steps, mode), args.repeat)
         steps = min(args.steps, 4000)
         compare(f"loop of two acme (iterated each step), {steps} steps, median of {args.repeat}",
-                lambda mode: loop_system(fmu, steps, mode), args.repeat)
+                lambda mode: loop_system(fmu, steps, mode), args.repeat,
+                "(issue 26): isolated within 3x of in-process", each=True)
     if not args.no_case_a:
         steps = min(args.steps, 4000)
         compare(f"Case A, vsc1 isolated or not (linear extrapolation), {steps} steps, "
