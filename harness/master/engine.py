@@ -239,20 +239,11 @@ class Master:
 
     def _parallel(self, program: Program) -> None:
         """A pool of `threads` for the program; the FMUs that must stay on this thread noted."""
-        isolated = [u.name for u in self._units.values() if u.isolated]
-        if self.options.threads is None and isolated:
-            # the pool's order runs each instance's step and reads as one chain, so the isolation
-            # shim could no longer send one message per host and point (a plant of 50 isolated
-            # converters: 45x in-process pooled, 2.7x serial; benchmarks/isolation_overhead.py)
-            self.threads = 1
-            self.notes.append("threads: the loop ran on one, the default with isolated FMUs ("
-                              + ", ".join(isolated) + "): their calls go one message per host "
-                              "and point in the serial order; simulation.threads = N pools anyway")
-            return
-        by_instance, pinned = {}, []
+        by_instance, shimmed, pinned = {}, {}, []
         for u in self._units.values():
             ok, why = concurrent_calls(u)
             by_instance[id(u.instance)] = not ok
+            shimmed[id(u.instance)] = u.isolated
             if not ok:
                 pinned.append(f"{u.name} ({why})")
         if len(pinned) == len(self._units):
@@ -262,7 +253,7 @@ class Master:
             return
         if not program.parallel(library(), self.threads, lambda inst: by_instance[id(inst)],
                                 self.options.algebraic_loops == "iterate", self._jacobi,
-                                self._extrapolate):
+                                self._extrapolate, lambda inst: shimmed[id(inst)]):
             self.notes.append(f"threads: could not start {self.threads} threads; the loop ran on one")
             return
         if pinned:

@@ -8,10 +8,11 @@ the EMT plant of 50 1.15x, Case B 0.06 s either way. With no core free (load 2-2
 check keeps the loop serial within a few points (0.81-1.15x measured), so the default costs little
 where it cannot gain. The costs the executor measures bound the speed-up on two cores at about
 1.7 at N = 200 and 1.75 at N = 1000: the network's calls between the converters' levels are
-serial. A run with isolated FMUs and no `threads` stays on one (`Master._parallel`): the pool's
-chains run each instance's step with its reads, which would cost one message per isolated
-instance and point instead of one per host (a plant of 50 isolated converters: 45x in-process
-pooled, 2.7x serial). Campaigns give each case cores // local workers (`harness/campaign`). `threads = N` asks
+serial. A run with isolated FMUs pools too: an isolated instance's queued step is never chained
+with its reads (`binding.fuse`), so the isolation shim still sends one message per host and point
+(a plant of 10 isolated vendor converters: 1.00 per point on 1 and 2 threads; chained it was
+10.35); the plants of 50 and 200 isolated vendor converters ran 0.84x and 0.88x the time of one
+thread on 2 (load 2.4-3.4). Campaigns give each case cores // local workers (`harness/campaign`). `threads = N` asks
 for N (at most the cores this process may run on are useful).
 
 FMI 2.0 says nothing about calling the instances of one FMU from several threads at once, so

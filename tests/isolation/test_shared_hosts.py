@@ -51,19 +51,40 @@ def test_the_vendor_plant_isolated_is_bit_identical_to_in_process(tmp_path, caps
 
 
 
-def test_isolated_converters_keep_one_message_per_host_and_step_by_default(tmp_path, capsys):
-    """With `threads` unset a run with isolated FMUs stays on the serial order: the pool's chains
-    would run each instance's step and its reads together, one message per instance and point
-    instead of one per host (a plant of 50: 45x in-process against 2.7x)."""
-    path = plant_scenario(tmp_path, 10, 0.01)              # 200 points of 50 us
-    before = isolation.messages()
-    status, err = run(capsys, path, tmp_path / "out")      # default isolation: the vendor's
+def messages_per_point(capsys, folder: Path, threads: str) -> tuple[float, bytes, list[str]]:
+    """Messages to the hosts per communication point of the vendor plant of 10 isolated
+    converters (the default isolation) on `threads` ("" unset): the difference between runs of
+    200 and 400 points, so initialization does not count; the longer run's results and notes."""
+    sent = []
+    for stop in (0.01, 0.02):
+        sim = f"threads = {threads}" if threads else ""
+        (folder / f"{stop}").mkdir(parents=True)
+        path = plant_scenario(folder / f"{stop}", 10, stop, sim)
+        before = isolation.messages()
+        status, err = run(capsys, path, folder / f"{stop}" / "out")
+        assert status == 0, err
+        sent.append(isolation.messages() - before)
+    out = folder / "0.02" / "out"
+    notes = json.loads((out / "summary.json").read_text())["notes"]
+    return (sent[1] - sent[0]) / 200, (out / "results.csv").read_bytes(), notes
+
+
+@pytest.mark.parametrize("threads", ["", "1", "2"])
+def test_isolated_converters_keep_one_message_per_host_and_step(tmp_path, capsys, threads):
+    """On any thread count (unset: the available cores) the pool's order keeps one message per
+    host and point: an isolated instance's queued step is never chained with its reads
+    (binding.fuse), so every instance of a host has queued its step before the first read.
+    Chained, it was 10 per point (a plant of 50: 45x in-process against 2.7x)."""
+    per_point, results, notes = messages_per_point(capsys, tmp_path / "iso", threads)
+    assert per_point == 1.0
+    if threads != "1":          # the pool ran (the isolated converters on the master's thread)
+        assert any(n.startswith("threads: called on the master's thread only: F1_1") for n in notes)
+    (tmp_path / "ref").mkdir()
+    ref = plant_scenario(tmp_path / "ref", 10, 0.02, "threads = 1")
+    status, err = run(capsys, ref, tmp_path / "ref" / "out", "--isolation", "none")
     assert status == 0, err
-    per_point = (isolation.messages() - before) / 200
-    assert per_point < 1.5, per_point                   # pooled order: 10 per point
-    notes = json.loads((tmp_path / "out" / "summary.json").read_text())["notes"]
-    assert any(n.startswith("threads: the loop ran on one, the default with isolated FMUs")
-               for n in notes), notes
+    assert results == (tmp_path / "ref" / "out" / "results.csv").read_bytes()
+
 
 #: the committed scenarios that run one case and record results.csv (plant_200 is
 #: benchmarks/isolation_overhead.py's size; case_a_dll needs `cosim wrap-dll` first)

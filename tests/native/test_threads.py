@@ -93,6 +93,23 @@ def test_fuse_joins_levels_whose_calls_depend_only_on_their_own_instance():
     assert fuse(war, levels(war)) == [[[0], [1]], [[2]]]
 
 
+def test_fuse_never_chains_an_isolated_instances_queued_call_with_its_reads():
+    # steps of two isolated converters (1, 2) and an in-process network (3), then their reads:
+    # in-process the reads join the steps' group (one chain per instance); isolated, a read
+    # after the instance's queued step starts a new group, so both steps are queued (one
+    # message per host) before the first read
+    calls = [(1, set(), set()), (2, set(), set()), (3, set(), set()),
+             (1, set(), {10}), (2, set(), {11}), (3, set(), {12})]
+    accesses = [(h, frozenset(r), frozenset(w)) for h, r, w in calls]
+    level = levels(accesses)
+    assert fuse(accesses, level) == [[[0, 3], [1, 4], [2, 5]]]
+    queued = [1, 1, 0, -1, -1, 0]
+    assert fuse(accesses, level, queued) == [[[0], [1], [2]], [[3], [4], [5]]]
+    # queued calls after queued calls (a set, then the step) still chain
+    sets = [(1, frozenset({5}), frozenset({20})), (1, frozenset(), frozenset())]
+    assert fuse(sets, levels(sets), [1, 1]) == [[[0, 1]]]
+
+
 def test_thread_count_defaults_to_the_available_cores(monkeypatch):
     assert thread_count(None) == available_cores() == len(os.sched_getaffinity(0))
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2})

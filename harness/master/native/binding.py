@@ -277,19 +277,22 @@ class Program:
                                      id=self._meta_id(inst, "fmi2DoStep")))
 
     def parallel(self, library, nthreads: int, pinned, iterate: bool, jacobi: bool = False,
-                 extrapolate: bool = False) -> bool:
+                 extrapolate: bool = False, isolated=None) -> bool:
         """Run the independent calls on a pool of `nthreads` (this thread among them): the
         steppers, the value and derivative segments (loops only when they are not iterated)
         and the Jacobi lists, cut into levels. With Gauss-Seidel coupling and no iterated loop,
         a point without an event runs its steps and passes (the derivative pass when
         `extrapolate`) as one list, so that each converter's step, reads and sets are one
-        chain on one thread. `pinned(instance)`: its calls stay on this thread. False when the
-        pool cannot be started (the program stays serial)."""
+        chain on one thread. `pinned(instance)`: its calls stay on this thread.
+        `isolated(instance)` (None: none is): its calls go through the isolation shim, whose
+        queued calls are not chained with the reads after them (`fuse`). False when the pool
+        cannot be started (the program stays serial)."""
         pool = library.gs_pool_create(nthreads, SPIN_S, DISPATCH_S, int(ADAPTIVE))
         if not pool:
             return False
         self.pool, self.nthreads = pool, nthreads
         self._pinned = pinned
+        self._isolated = isolated or (lambda inst: False)
 
         def segment_tasks(sg):
             return list(range(sg.torn0, sg.body0 + sg.nbody))
@@ -319,17 +322,20 @@ class Program:
     def _plist(self, tasks: list[int]) -> int:
         """The list of these tasks (action indices, stepper i as -1 - i) in fused levels
         (`fuse`); -1 when no level has two chains (nothing to run side by side)."""
-        ids, accesses = [], []
+        ids, accesses, queued = [], [], []
         for task in tasks:
             if task < 0:
                 st = self.steppers[-1 - task]
                 ids.append(st.id)
                 accesses.append((st.handle, frozenset(), frozenset()))
+                shim = 1
             else:
                 ids.append(self.actions[task].id)
                 accesses.append(self.access[ids[-1]])
+                shim = 1 if self.actions[task].kind in (SET_REAL, SET_DER) else -1
+            queued.append(shim if self._isolated(self.meta[ids[-1]][0]) else 0)
         level = levels(accesses)
-        groups = fuse(accesses, level)
+        groups = fuse(accesses, level, queued)
         if not groups or max(len(g) for g in groups) < 2:
             return -1
         # a call's rank: its place in level order, the order failures are reported in
@@ -421,11 +427,19 @@ def levels(accesses: list[tuple[int, frozenset, frozenset]]) -> list[int]:
     return out
 
 
-def fuse(accesses: list[tuple[int, frozenset, frozenset]], level: list[int]) -> list[list[list[int]]]:
+def fuse(accesses: list[tuple[int, frozenset, frozenset]], level: list[int],
+         queued: list[int] | None = None) -> list[list[list[int]]]:
     """Consecutive levels joined where no synchronization between them is needed: a level joins
     the group before it when each of its calls touches, of what the group's calls read or
     wrote, only what calls on its own instance did. The group's calls on one instance are then
     a chain, run in order on one thread, and its chains are independent.
+
+    `queued[k]` (None: all 0) marks the calls of isolated instances: 1 for a call the isolation
+    shim queues (a step, a set), -1 for one that needs the host's answer (a get). A call that
+    needs an answer does not join a group in which its instance queued a call: the shim sends
+    one message per host when every instance of it has queued its step, and flushes every host
+    at the first read, so a chain of one instance's step and its reads would cost a message per
+    instance instead of one per host. The level after the steps then starts a new group.
 
     Returns the groups in order, each a list of chains (call indices in list order), the chains
     ordered by their first call's level and index."""
@@ -437,7 +451,11 @@ def fuse(accesses: list[tuple[int, frozenset, frozenset]], level: list[int]) -> 
     writer: dict[int, int] = {}       # address -> the instance that wrote it in the group
     reader: dict[int, int | None] = {}  # address -> the instance that read it (None: several)
 
-    def fits(handle, reads, writes) -> bool:
+    queued_on: set[int] = set()       # the isolated instances that queued a call in the group
+
+    def fits(handle, reads, writes, q) -> bool:
+        if q < 0 and handle in queued_on:
+            return False
         for a in reads:
             if writer.get(a, handle) != handle:
                 return False
@@ -448,11 +466,14 @@ def fuse(accesses: list[tuple[int, frozenset, frozenset]], level: list[int]) -> 
 
     for lv in sorted(by_level):
         calls = by_level[lv]
-        if not groups or not all(fits(*accesses[k]) for k in calls):
+        if not groups or not all(fits(*accesses[k], queued[k] if queued else 0) for k in calls):
             groups.append([])
             chains, writer, reader = {}, {}, {}
+            queued_on = set()
         for k in calls:
             handle, reads, writes = accesses[k]
+            if queued and queued[k] > 0:
+                queued_on.add(handle)
             chain = chains.get(handle)
             if chain is None:
                 chain = chains[handle] = []
