@@ -106,7 +106,8 @@ def run_once(system, threads: int, folder: Path) -> dict:
 def bound(native, threads: int) -> float | None:
     """The speed-up the point's measured costs allow on `threads` (no synchronization cost,
     no recording): each level on the pool takes its largest share (its chains dealt
-    costliest first to the least loaded thread, as the executor does), the others take their
+    costliest first to the least loaded thread: the best balance; the executor keeps the small
+    chains in contiguous runs instead, within one small chain of it), the others take their
     sum. None without a point list (Jacobi, iterated loops)."""
     program = native.program
     point = program._lists.get("point", -1)

@@ -257,8 +257,8 @@ typedef struct {
 
 /* The job is one level: the caller runs its pinned calls, then every thread (the caller too)
  * claims the calls of its own share one at a time (the partition keeps an instance on the same
- * thread from point to point: its state stays in that core's cache), costliest first, then
- * those left in the others' shares. A thread that wakes late finds its share taken and costs
+ * thread from point to point: its state stays in that core's cache), in partition's order,
+ * then those left in the others' shares. A thread that wakes late finds its share taken and costs
  * the caller nothing: only a call in progress is ever waited for. */
 typedef struct gs_pool {
     int nthreads;
@@ -528,9 +528,13 @@ static int by_cost(const void *a, const void *b)
 }
 
 /* Each level's layout for the pool (nthreads + 2 offsets): its pinned chains (the caller's),
- * then each thread's share of the others, dealt costliest first to the least loaded thread and
- * kept in that order (the order they are claimed in). A level goes to the pool when that
- * schedule saves at least dispatch_s per point against running it in order. */
+ * then each thread's share of the others, in the order they are claimed in. The chains that
+ * are large against a thread's share (the network's step) are dealt first, costliest first to
+ * the least loaded thread; the many small ones (the converters') then fill the threads up to
+ * an equal load in list order, so that each thread's converters are a contiguous run: their
+ * slots in the shared buffers (values, their inputs' copies) are then written by one core, not
+ * by both in turn in every cache line. A level goes to the pool when that schedule saves at
+ * least dispatch_s per point against running it in order. */
 static void partition(int nthreads, gs_plist *pl, double dispatch_s)
 {
     int n = pl->level0[pl->nlevels];
@@ -556,22 +560,53 @@ static void partition(int nthreads, gs_plist *pl, double dispatch_s)
                 items[m].cost = c, items[m].pos = pos, m++;
             }
         }
-        qsort(items, (size_t)m, sizeof(gs_item), by_cost);
         int *off = pl->part0 + (size_t)l * (size_t)(nthreads + 2);
         off[0] = a;
+        /* large: more than a quarter of a thread's share, dealt first (`sorted`: the large
+         * ones' indices by cost; items stay in list order); owner[j]: item j's thread */
+        double large = 0.25 * total / nthreads, small = 0.0;
+        int nlarge = 0;
+        for (int j = 0; j < m; j++) owner[j] = -1;
+        gs_item *sorted = malloc(sizeof(gs_item) * (size_t)(m > 0 ? m : 1));
+        if (sorted == NULL) {
+            for (int q = 0; q < pl->nlevels; q++) pl->spread[q] = 0;
+            free(items), free(owner);
+            return;
+        }
         for (int j = 0; j < m; j++) {
+            if (items[j].cost > large) sorted[nlarge].cost = items[j].cost, sorted[nlarge++].pos = j;
+            else small += items[j].cost;
+        }
+        qsort(sorted, (size_t)nlarge, sizeof(gs_item), by_cost);
+        for (int q = 0; q < nlarge; q++) {
             int best = 0;
             for (int t = 1; t < nthreads; t++) if (load[t] < load[best]) best = t;
-            load[best] += items[j].cost + 1e-12;           /* equal costs dealt in turn */
-            owner[j] = best;
+            load[best] += sorted[q].cost + 1e-12;          /* equal costs dealt in turn */
+            owner[sorted[q].pos] = best;
         }
-        for (int t = 0; t < nthreads; t++) {
-            off[1 + t] = k;
-            for (int j = 0; j < m; j++) if (owner[j] == t) pl->part[k++] = items[j].pos;
+        free(sorted);
+        /* the small ones in list order: thread t takes them while the midpoint of the next
+         * one is below its equal share, the last thread what is left */
+        double level_s = 0.0;
+        for (int t = 0; t < nthreads; t++) level_s += load[t];
+        double share = (level_s + small) / nthreads;
+        int t = 0;
+        for (int j = 0; j < m; j++) {
+            if (owner[j] >= 0) continue;
+            while (t < nthreads - 1 && load[t] + 0.5 * items[j].cost > share) t++;
+            owner[j] = t;
+            load[t] += items[j].cost;
+        }
+        for (int u = 0; u < nthreads; u++) {          /* the large first, then the run */
+            off[1 + u] = k;
+            for (int j = 0; j < m; j++)
+                if (owner[j] == u && items[j].cost > large) pl->part[k++] = items[j].pos;
+            for (int j = 0; j < m; j++)
+                if (owner[j] == u && !(items[j].cost > large)) pl->part[k++] = items[j].pos;
         }
         off[nthreads + 1] = k;
         double most = 0.0;
-        for (int t = 0; t < nthreads; t++) if (load[t] > most) most = load[t];
+        for (int u = 0; u < nthreads; u++) if (load[u] > most) most = load[u];
         pl->spread[l] = m >= 1 && m <= CLAIM_MAX && k - a >= 2 && total - most >= dispatch_s;
     }
     free(items), free(owner);
