@@ -358,7 +358,7 @@ class Program:
             pinned=np.array(heads_pinned, dtype=np.int32),
             cost=np.full(len(order), np.inf), cost_total=np.zeros(len(order)),
             part=np.zeros(len(order), dtype=np.int32),
-            part0=np.zeros(nlevels * (self.nthreads + 2), dtype=np.int32),
+            part0=np.zeros(nlevels * (self.nthreads + 3), dtype=np.int32),
             spread=np.zeros(nlevels, dtype=np.int32))
         self._keep.append(arrays)
         self.plist_arrays.append(arrays)

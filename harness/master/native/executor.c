@@ -122,7 +122,8 @@ typedef struct gs_plist {
     double *cost;               /* per chain head: its fastest point while calibrating (s) */
     double *cost_total;         /* per chain head: cost x points, summed over the calibrations */
     int *part;                  /* chain heads, level by level, thread by thread */
-    int *part0;                 /* per level, nthreads + 2 offsets into part (partition) */
+    int *part0;                 /* per level, nthreads + 2 offsets into part and the
+                                 * chains per claim (partition) */
     int *spread;                /* per level: 1 = dispatch to the pool, 0 = run on the caller */
 } gs_plist;
 
@@ -279,6 +280,7 @@ typedef struct gs_pool {
     const gs_plist *pl;
     int level, check_finite, profile;
     uint32_t total;             /* calls of the job's shares */
+    uint32_t chunk;             /* chains per claim (the level's: partition) */
     double t, h;
     int err_lock, pad2;
     gs_err err;                 /* the failure at the lowest position of the job */
@@ -295,6 +297,7 @@ typedef struct gs_pool {
 } gs_pool;
 
 #define CLAIM_MAX 0xFFFF        /* calls per level a pool can take (more: the level runs in order) */
+#define CLAIM_S 1e-6            /* s of calls per claim of a thread (partition's chunk) */
 
 static void futex_wait(uint32_t *word, uint32_t value)
 {
@@ -371,8 +374,11 @@ static void record_error(gs_pool *P, const gs_err *e)
     __atomic_store_n(&P->err_lock, 0, __ATOMIC_RELEASE);
 }
 
-/* Claim and run chains of the current job until none is left (thread i): its own share first,
- * then the others'. The chains run are counted once per job, not one atomic add per chain. */
+/* Claim and run chains of the current job until none is left (thread i): its own share from
+ * the front, then the others' from the back (so a share's owner and a thief meet in its
+ * middle, and the owner keeps the instances it ran at the last point, in its core's cache),
+ * `chunk` chains per claim (one atomic per ~1 us of calls, not one per converter's 50 ns
+ * derivative set). The chains run are counted once per job, not one atomic add per chain. */
 static void claim_calls(gs_pool *P, int i)
 {
     uint32_t ran = 0, job = 0, total = 0;
@@ -386,21 +392,32 @@ static void claim_calls(gs_pool *P, int i)
             const gs_program *p = P->p;
             const gs_plist *pl = P->pl;
             int level = P->level, check_finite = P->check_finite, profile = P->profile;
-            uint32_t t_total = P->total;
+            uint32_t t_total = P->total, chunk = P->chunk;
             double t = P->t, h = P->h;
-            if (!__atomic_compare_exchange_n(word, &w, w + 1, 0, __ATOMIC_SEQ_CST,
+            uint32_t first, last;               /* the chains claimed: first .. last - 1 */
+            uint64_t mine;
+            if (d == 0) {
+                first = next, last = n - next > chunk ? next + chunk : n;
+                mine = (w & ~(uint64_t)CLAIM_MAX) | last;
+            } else {
+                last = n, first = n - next > chunk ? n - chunk : next;
+                mine = (w & ~((uint64_t)CLAIM_MAX << 16)) | ((uint64_t)first << 16);
+            }
+            if (!__atomic_compare_exchange_n(word, &w, mine, 0, __ATOMIC_SEQ_CST,
                                              __ATOMIC_SEQ_CST))
                 continue;
             if ((uint32_t)(w >> 32) != job) {       /* cannot happen with ran > 0: see below */
                 job = (uint32_t)(w >> 32), total = t_total;
             }
-            const int *off = pl->part0 + (size_t)level * (size_t)(P->nthreads + 2);
-            gs_err e;
-            e.code = 0;
-            if (run_task(p, pl, pl->part[off[1 + j] + (int)next], t, h, check_finite,
-                         profile ? &P->fmu_s[i][0] : NULL, &e))
-                record_error(P, &e);
-            ran++;
+            const int *off = pl->part0 + (size_t)level * (size_t)(P->nthreads + 3);
+            for (uint32_t c = first; c < last; c++) {
+                gs_err e;
+                e.code = 0;
+                if (run_task(p, pl, pl->part[off[1 + j] + (int)c], t, h, check_finite,
+                             profile ? &P->fmu_s[i][0] : NULL, &e))
+                    record_error(P, &e);
+            }
+            ran += last - first;
         }
     }
     /* the job cannot end (nor a next one start) before this add: claimed chains all belong to it */
@@ -441,9 +458,10 @@ static int run_level_pooled(const gs_program *p, const gs_plist *pl, int l, doub
 {
     gs_pool *P = p->pool;
     int T = P->nthreads;
-    const int *off = pl->part0 + (size_t)l * (size_t)(T + 2);
+    const int *off = pl->part0 + (size_t)l * (size_t)(T + 3);
     uint32_t n = (uint32_t)(off[T + 1] - off[1]);
     P->p = p, P->pl = pl, P->level = l, P->t = t, P->h = h, P->total = n;
+    P->chunk = off[T + 2] > 0 ? (uint32_t)off[T + 2] : 1;
     P->check_finite = s->check_finite, P->profile = s->profile;
     P->err.code = 0;
     STORE(&P->done, 0);
@@ -527,7 +545,8 @@ static int by_cost(const void *a, const void *b)
     return x->pos - y->pos;
 }
 
-/* Each level's layout for the pool (nthreads + 2 offsets): its pinned chains (the caller's),
+/* Each level's layout for the pool (nthreads + 2 offsets, then the chains per claim: about
+ * CLAIM_S of calls): its pinned chains (the caller's),
  * then each thread's share of the others, in the order they are claimed in. The chains that
  * are large against a thread's share (the network's step) are dealt first, costliest first to
  * the least loaded thread; the many small ones (the converters') then fill the threads up to
@@ -560,7 +579,7 @@ static void partition(int nthreads, gs_plist *pl, double dispatch_s)
                 items[m].cost = c, items[m].pos = pos, m++;
             }
         }
-        int *off = pl->part0 + (size_t)l * (size_t)(nthreads + 2);
+        int *off = pl->part0 + (size_t)l * (size_t)(nthreads + 3);
         off[0] = a;
         /* large: more than a quarter of a thread's share, dealt first (`sorted`: the large
          * ones' indices by cost; items stay in list order); owner[j]: item j's thread */
@@ -605,6 +624,14 @@ static void partition(int nthreads, gs_plist *pl, double dispatch_s)
                 if (owner[j] == u && !(items[j].cost > large)) pl->part[k++] = items[j].pos;
         }
         off[nthreads + 1] = k;
+        /* chains per claim: about CLAIM_S of the small ones' calls, at most an eighth of a
+         * share (a thread preempted holding a claim holds the others up) */
+        int nsmall = m - nlarge;
+        double mean = nsmall > 0 ? small / nsmall : 0.0;
+        int chunk = mean > 0.0 ? (int)(CLAIM_S / mean) : 1;
+        int eighth = nsmall / (8 * nthreads);
+        if (chunk > eighth) chunk = eighth;
+        off[nthreads + 2] = chunk < 1 ? 1 : chunk;
         double most = 0.0;
         for (int u = 0; u < nthreads; u++) if (load[u] > most) most = load[u];
         pl->spread[l] = m >= 1 && m <= CLAIM_MAX && k - a >= 2 && total - most >= dispatch_s;
