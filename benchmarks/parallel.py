@@ -3,12 +3,15 @@ and Case B, each with `threads = 1` and `threads = 2` in the same run.
 
     python benchmarks/parallel.py                        # 0.1 s simulated per phasor plant
     python benchmarks/parallel.py --quick                # N = 50, EMT 50 and Case B, short
-    python benchmarks/parallel.py --sizes 200 1000 --repeat 3 --no-emt --no-case-b
+    python benchmarks/parallel.py --sizes 200 1000 --repeat 3 --no-emt --no-case-b --no-vendor
 
 The plants are `benchmarks/plant_scale.py`'s (FFC-PLL turbines on feeders behind a collector
 bus, 0.5 p.u. fault 0.04-0.08 s) and `benchmarks/emt_scale.py`'s EMT plant (the same with cable
 charging, 5 us steps); the network FMU is exported on demand into the usual cache, so only the
-first run of a size pays the export. Each case is compiled once and run by the master with
+first run of a size pays the export. "vendor N, isolated" (`--vendor`, default 50) is the plant
+of N vendor-style C converters of `benchmarks/isolation_overhead.py`, with the default isolation
+(the converters in shared host processes, one message per host and point on any thread count;
+its CPU figure is this process's only). Each case is compiled once and run by the master with
 every thread count in turn, `--repeat` times (threads 1, 2, 1, 2, ...: a change of the
 machine's load hits both alike), in one process, rows to results.csv (no Parquet), with the
 scenario's recording defaults; the figures are the medians.
@@ -21,7 +24,8 @@ handing rows to the writer (recording), and the rest (the executor itself and th
 between spans); and the bound the measured costs put on the speed-up (the network's calls
 between the converters' levels are serial). The FMU figures are the executor's own cost measurement (8 points timed call
 by call on one thread every 4096 points, summed over the run) of the two-thread run. Targets on
-a quiet 2-core machine: speed-up >= 1.7 at N = 200 and 1000; Case B not slower on 2 threads.
+a quiet 2-core machine: speed-up >= 1.7 at N = 200 and 1000; Case B and the isolated vendor plant
+not slower on 2 threads; N = 1000 at <= 10 s per simulated second.
 The machine's load average is printed before and after: on a shared machine the wall times are
 not the machine's, and the speed-up is bounded by the cores the others leave.
 """
@@ -204,11 +208,14 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=1, help="runs per thread count (medians)")
     ap.add_argument("--no-emt", action="store_true", help="skip the EMT plant")
     ap.add_argument("--no-case-b", action="store_true", help="skip Case B")
+    ap.add_argument("--vendor", type=int, default=50, choices=[10, 50, 200],
+                    help="converters of the isolated vendor plant")
+    ap.add_argument("--no-vendor", action="store_true", help="skip the isolated vendor plant")
     ap.add_argument("--quick", action="store_true",
                     help="N = 50 for 0.05 s, the EMT plant for 0.005 s, and Case B")
     args = ap.parse_args(argv)
     if args.quick:
-        args.sizes, args.stop, args.emt_stop = [50], 0.05, 0.005
+        args.sizes, args.stop, args.emt_stop, args.vendor = [50], 0.05, 0.005, 10
     before = load_average()
     rows = []
     with tempfile.TemporaryDirectory(prefix="parallel-plants-") as tmp:
@@ -221,6 +228,12 @@ def main(argv=None) -> int:
             path.write_text(text)
             rows += measure(name, compiled_system(path), stop, args.threads, args.repeat)
             print(f"{name}: done", file=sys.stderr)
+        if not args.no_vendor:
+            from isolation_overhead import vendor_plant
+            system = vendor_plant(Path(tmp), args.vendor, args.stop)
+            rows += measure(f"vendor N = {args.vendor}, isolated", system, args.stop,
+                            args.threads, args.repeat)
+            print("vendor plant: done", file=sys.stderr)
     if not args.no_case_b:
         system = compiled_system(ROOT / "scenarios/case_b_ffc.toml")
         rows += measure("Case B (FFC)", system, system.options.stop, args.threads, args.repeat)

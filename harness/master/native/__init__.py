@@ -20,7 +20,9 @@ are fused into per-instance chains where no synchronization is needed between th
 (`binding.fuse`); at a point without an event the steps and both passes are one such list
 (Gauss-Seidel, no iterated loop), so a plant's point synchronizes the pool three times. Each
 level is partitioned by its chains' cost, measured over a few points at the start and every few
-thousand points after; a level that would gain less than a few microseconds stays on the
+thousand points after (the large chains dealt first, the converters' in contiguous runs, so that
+two threads do not write the same cache lines of the shared buffers; a thread claims several
+chains at a time from the front of its share, and steals from the back of the others'); a level that would gain less than a few microseconds stays on the
 caller (a chain's cost is its fastest measured point), and after each measurement 256 points
 are timed, alternately in order and on the pool in blocks of 16 (32 when the pool is clearly
 slower by then): the pool runs the next few thousand points only if it was faster (while it is
