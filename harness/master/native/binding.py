@@ -35,7 +35,7 @@ DISPATCH_S = 3e-6
 #: every 4096 points, time 256 points alternately in order and on the pool (blocks of 16; 32
 #: when the pool is 1.25x slower by then), and run the rest the faster way (on a machine whose
 #: other load leaves the threads no core, the pool is slower; the period then doubles, up to
-#: 65536 points)
+#: 65536 points; after the pool won by 1.25x the next three periods skip the timing)
 ADAPTIVE = True
 
 GET_REAL, SET_REAL, GET_DER, SET_DER, GET_INT = range(5)

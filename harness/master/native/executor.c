@@ -239,6 +239,8 @@ static int run_actions(const gs_action *acts, int first, int count, gs_state *s)
 #define MEASURE_BLOCK 16
 #define MEASURE_EARLY 32        /* ... ended after this many points when the pool is clearly */
 #define MEASURE_CLEAR 1.25      /* slower: by this factor (a busy machine: often 2-4) */
+#define MEASURE_EARLY_WIN 64    /* ... and after this many when the pool is clearly faster */
+#define MEASURE_SKIP 3          /* measurements skipped after the pool won by MEASURE_CLEAR */
 #define CALIBRATE_EVERY 4096
 #define CALIBRATE_MOST (16 * CALIBRATE_EVERY)   /* the period doubles while the pool loses */
 /* A waiting thread spins SPIN_SLACK times the longest stretch of levels run on the caller
@@ -294,6 +296,7 @@ typedef struct gs_pool {
     int any_spread;             /* the partition sends at least one level to the pool */
     int64_t period;             /* points from one calibration to the next */
     int64_t calibrated;         /* points timed call by call, in all (cost_total's) */
+    int skip, measuring;        /* measurements still to skip; this period measured */
 } gs_pool;
 
 #define CLAIM_MAX 0xFFFF        /* calls per level a pool can take (more: the level runs in order) */
@@ -654,6 +657,7 @@ static void set_phase(const gs_program *p, int phase)
         P->pooled = 0, P->left = CALIBRATE_POINTS;
         break;
     case PH_MEASURE:
+        P->measuring = 1;
         P->pooled = 0, P->left = MEASURE_POINTS;
         P->measured[0] = P->measured[1] = 0.0, P->samples[0] = P->samples[1] = 0;
         break;
@@ -665,11 +669,18 @@ static void set_phase(const gs_program *p, int phase)
             /* measuring costs the slower way's half of MEASURE_POINTS: rarer while it loses */
             P->period = P->pooled ? CALIBRATE_EVERY
                                   : (P->period * 2 < CALIBRATE_MOST ? P->period * 2 : CALIBRATE_MOST);
+            /* and the next few calibrations skip it after a clear win (its serial half costs
+             * 2-3 % of the points; the costs are still timed and dealt again every period) */
+            if (P->measuring)
+                P->skip = P->measuring == 1 && P->pooled && P->samples[0] > 0 && P->samples[1] > 0 &&
+                          P->measured[0] / (double)P->samples[0] >=
+                          MEASURE_CLEAR * P->measured[1] / (double)P->samples[1] ? MEASURE_SKIP : 0;
         } else {
             P->pooled = P->any_spread;
             P->period = CALIBRATE_EVERY;
         }
-        int64_t used = CALIBRATE_POINTS + (P->adaptive && P->any_spread ? MEASURE_POINTS : 0);
+        int64_t used = CALIBRATE_POINTS + (P->measuring ? MEASURE_POINTS : 0);
+        P->measuring = 0;
         P->left = P->period > used ? P->period - used : 1;
     }
     }
@@ -690,14 +701,19 @@ static void pool_tick(const gs_program *p)
     }
     if (--P->left > 0) {
         if (P->phase != PH_MEASURE || P->left % MEASURE_BLOCK != 0) return;
-        /* a clear loss after MEASURE_EARLY points ends the measurement (its slow half costs) */
-        if (!(MEASURE_POINTS - P->left >= MEASURE_EARLY && P->samples[0] > 0 &&
-              P->samples[1] > 0 && P->measured[1] / (double)P->samples[1] >
-              MEASURE_CLEAR * P->measured[0] / (double)P->samples[0])) {
+        /* a clear loss after MEASURE_EARLY points ends the measurement (its slow half costs),
+         * so does a clear win after MEASURE_EARLY_WIN (then no measurement is skipped) */
+        int64_t seen = MEASURE_POINTS - P->left;
+        double in_order = P->samples[0] > 0 ? P->measured[0] / (double)P->samples[0] : 0.0;
+        double pooled = P->samples[1] > 0 ? P->measured[1] / (double)P->samples[1] : 0.0;
+        int lost = seen >= MEASURE_EARLY && in_order > 0 && pooled > MEASURE_CLEAR * in_order;
+        int won = seen >= MEASURE_EARLY_WIN && pooled > 0 && in_order > MEASURE_CLEAR * pooled;
+        if (!lost && !won) {
             P->pooled = !P->pooled;
             P->last_tick = 0.0;         /* the first point of a block belongs to neither */
             return;
         }
+        if (won) P->measuring = 2;      /* ended early: PH_RUN skips no measurement */
     }
     switch (P->phase) {
     case PH_CALIBRATE: {
@@ -726,7 +742,12 @@ static void pool_tick(const gs_program *p)
         double spin = SPIN_SLACK * serial;
         spin = spin < P->spin_least ? P->spin_least : spin > SPIN_MOST ? SPIN_MOST : spin;
         __atomic_store(&P->spin_s, &spin, __ATOMIC_RELAXED);     /* the workers read it */
-        set_phase(p, P->adaptive && P->any_spread ? PH_MEASURE : PH_RUN);
+        if (P->adaptive && P->any_spread && P->skip > 0 && P->samples[0] > 0 && P->samples[1] > 0) {
+            P->skip -= 1;
+            set_phase(p, PH_RUN);           /* the last measurement's word stands */
+        } else {
+            set_phase(p, P->adaptive && P->any_spread ? PH_MEASURE : PH_RUN);
+        }
         break;
     }
     case PH_MEASURE: set_phase(p, PH_RUN); break;
