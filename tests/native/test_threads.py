@@ -175,6 +175,35 @@ def test_a_plant_point_runs_as_few_chained_levels(eager_pool):
     assert binding.SPIN_S <= stats["spin_s"] <= 200e-6
 
 
+
+
+def test_the_partition_gives_each_thread_a_contiguous_run_of_the_small_chains(eager_pool):
+    """The converters' chains of a pooled level go to the threads in contiguous runs (their
+    slots in the shared buffers are neighbours: dealt in turn, two cores would write the same
+    cache lines), the large ones (more than a quarter of a share) first; every chain is dealt
+    once, and the chains per claim are at least 1."""
+    two = run(plant(0.12), 2)[2]
+    program = two._native.program
+    arrays = program.plist_arrays[program._lists["point"]]
+    per = arrays["cost"]
+    threads = 2
+    for level in np.flatnonzero(arrays["spread"]):
+        a, b = arrays["level0"][level], arrays["level0"][level + 1]
+        heads = [q for q in range(a, b) if arrays["chain"][q]]
+        off = arrays["part0"][level * (threads + 3):(level + 1) * (threads + 3)]
+        assert off[0] == a and off[threads + 2] >= 1
+        dealt = list(arrays["part"][off[0]:off[threads + 1]])
+        assert sorted(dealt) == heads                         # each chain once
+        costs = np.where(np.isfinite(per[heads]), per[heads], 0.0)
+        large = 0.25 * costs.sum() / threads
+        runs = []
+        for t in range(threads):
+            share = list(arrays["part"][off[1 + t]:off[2 + t]])
+            small = [q for q in share if not per[q] > large]
+            assert small == sorted(small)                     # in list order
+            runs.append(small)
+        small_all = [q for q in heads if not per[q] > large]
+        assert sum(runs, []) == small_all                     # thread 0's run, then thread 1's
 @pytest.mark.parametrize("eager", [False, True], ids=["measured", "every level"])
 def test_an_emt_plant_bit_identical_across_threads(eager, monkeypatch):
     """The plant of three feeders in the EMT domain, 2000 steps of 5 us."""
