@@ -259,9 +259,9 @@ typedef struct {
 } gs_err;
 
 /* The job is one level: the caller runs its pinned calls, then every thread (the caller too)
- * claims the calls of its own share one at a time (the partition keeps an instance on the same
- * thread from point to point: its state stays in that core's cache), in partition's order,
- * then those left in the others' shares. A thread that wakes late finds its share taken and costs
+ * claims the calls of its own share a few at a time (the partition keeps an instance on the
+ * same thread from point to point: its state stays in that core's cache), in partition's
+ * order, then those left in the others' shares (claim_calls). A thread that wakes late finds its share taken and costs
  * the caller nothing: only a call in progress is ever waited for. */
 typedef struct gs_pool {
     int nthreads;
