@@ -1,14 +1,19 @@
 """How many threads the native executor runs on, and which FMUs it may call from several.
 
 `[simulation] threads` (`Options.threads`): None is `DEFAULT_THREADS`, the cores this process
-may run on (`available_cores`); 1 is the serial loop. `benchmarks/parallel.py` on the 2-core
-machine with a core free (load average 0.8-0.9, `--repeat 2 --stop 0.05`): N = 1000 1.78x (20.8 ->
-11.7 s per simulated second; the measured costs bound it at 1.75), N = 50 and 200 1.05-1.06x,
-the EMT plant of 50 1.15x, Case B 0.06 s either way. With no core free (load 2-21) the adaptive
-check keeps the loop serial within a few points (0.81-1.15x measured), so the default costs little
-where it cannot gain. The costs the executor measures bound the speed-up on two cores at about
-1.7 at N = 200 and 1.75 at N = 1000: the network's calls between the converters' levels are
-serial. A run with isolated FMUs pools too: an isolated instance's queued step is never chained
+may run on (`available_cores`); 1 is the serial loop. `benchmarks/parallel.py --repeat 2 --stop
+0.05` on the 2-core machine, load average 0.9 before and after (other work kept most of a core
+busy): N = 1000 1.58x (14.3 -> 9.1 s per simulated second; the measured costs bound it at 1.78),
+N = 200 1.05x on the pool for 96 % of the points (bound 1.75); an earlier run at load 0.8, N = 200
+1.24x. With both threads on a core, a pooled level at N = 200 took 0.51x (steps and reads), 0.44x
+(sets and derivative reads) and 0.36x (derivative sets) of its time on one thread at best (the
+fastest of 1000 points). With no core free (load 2-21) the adaptive check keeps the loop serial
+within a few points (0.81-1.15x measured), so the default costs little where it cannot gain. The
+costs the executor measures bound the speed-up on two cores at about 1.7 at N = 200 and 1.75 at
+N = 1000: the network's calls between the converters' levels are serial (at N = 200 about 17 us
+of a 100 us point, the fastest measured: the network FMU evaluates all its equations twice in
+each pass, for the grid's current and then for the bus voltages, about 3.5-4 us each).
+A run with isolated FMUs pools too: an isolated instance's queued step is never chained
 with its reads (`binding.fuse`), so the isolation shim still sends one message per host and point
 (a plant of 10 isolated vendor converters: 1.00 per point on 1 and 2 threads; chained it was
 10.35); the plants of 50 and 200 isolated vendor converters ran 0.84x and 0.88x the time of one
