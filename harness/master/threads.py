@@ -1,11 +1,14 @@
 """How many threads the native executor runs on, and which FMUs it may call from several.
 
 `[simulation] threads` (`Options.threads`): None is `DEFAULT_THREADS`, the cores this process
-may run on (`available_cores`); 1 is the serial loop. `benchmarks/parallel.py --repeat 2 --stop
-0.05` on the 2-core machine, load average 0.9 before and after (other work kept most of a core
-busy): N = 1000 1.58x (14.3 -> 9.1 s per simulated second; the measured costs bound it at 1.78),
-N = 200 1.05x on the pool for 96 % of the points (bound 1.75); an earlier run at load 0.8, N = 200
-1.24x. With both threads on a core, a pooled level at N = 200 took 0.51x (steps and reads), 0.44x
+may run on (`available_cores`); 1 is the serial loop. `benchmarks/parallel.py --sizes 200 1000
+--repeat 3 --stop 0.05` on the 2-core machine at load 0.2-0.8, interleaved with the previous
+executor (dealt in turn, one chain per claim) in the same minutes: N = 200 1.57x and 1.40x
+(2.0 -> 1.27-1.50 s per simulated second; before 1.23x and 1.25x, 1.69), N = 1000 7.2-8.7 s per
+simulated second on 2 threads (before 9.6-11.6; one thread 11-16); the measured costs bound
+the speed-up at 1.71 (N = 200) and 1.73 (N = 1000). The full benchmark at load 0.7-0.8: N = 50
+1.04x, the EMT plant of 50 1.40x, the isolated vendor plant of 50 1.04x, Case B 0.03 s either
+way. With both threads on a core, a pooled level at N = 200 took 0.51x (steps and reads), 0.44x
 (sets and derivative reads) and 0.36x (derivative sets) of its time on one thread at best (the
 fastest of 1000 points). With no core free (load 2-21) the adaptive check keeps the loop serial
 within a few points (0.81-1.15x measured), so the default costs little where it cannot gain. The
