@@ -93,6 +93,23 @@ def test_fuse_joins_levels_whose_calls_depend_only_on_their_own_instance():
     assert fuse(war, levels(war)) == [[[0], [1]], [[2]]]
 
 
+def test_fuse_never_chains_an_isolated_instances_queued_call_with_its_reads():
+    # steps of two isolated converters (1, 2) and an in-process network (3), then their reads:
+    # in-process the reads join the steps' group (one chain per instance); isolated, a read
+    # after the instance's queued step starts a new group, so both steps are queued (one
+    # message per host) before the first read
+    calls = [(1, set(), set()), (2, set(), set()), (3, set(), set()),
+             (1, set(), {10}), (2, set(), {11}), (3, set(), {12})]
+    accesses = [(h, frozenset(r), frozenset(w)) for h, r, w in calls]
+    level = levels(accesses)
+    assert fuse(accesses, level) == [[[0, 3], [1, 4], [2, 5]]]
+    queued = [1, 1, 0, -1, -1, 0]
+    assert fuse(accesses, level, queued) == [[[0], [1], [2]], [[3], [4], [5]]]
+    # queued calls after queued calls (a set, then the step) still chain
+    sets = [(1, frozenset({5}), frozenset({20})), (1, frozenset(), frozenset())]
+    assert fuse(sets, levels(sets), [1, 1]) == [[[0, 1]]]
+
+
 def test_thread_count_defaults_to_the_available_cores(monkeypatch):
     assert thread_count(None) == available_cores() == len(os.sched_getaffinity(0))
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2})
@@ -158,6 +175,35 @@ def test_a_plant_point_runs_as_few_chained_levels(eager_pool):
     assert binding.SPIN_S <= stats["spin_s"] <= 200e-6
 
 
+
+
+def test_the_partition_gives_each_thread_a_contiguous_run_of_the_small_chains(eager_pool):
+    """The converters' chains of a pooled level go to the threads in contiguous runs (their
+    slots in the shared buffers are neighbours: dealt in turn, two cores would write the same
+    cache lines), the large ones (more than a quarter of a share) first; every chain is dealt
+    once, and the chains per claim are at least 1."""
+    two = run(plant(0.12), 2)[2]
+    program = two._native.program
+    arrays = program.plist_arrays[program._lists["point"]]
+    per = arrays["cost"]
+    threads = 2
+    for level in np.flatnonzero(arrays["spread"]):
+        a, b = arrays["level0"][level], arrays["level0"][level + 1]
+        heads = [q for q in range(a, b) if arrays["chain"][q]]
+        off = arrays["part0"][level * (threads + 3):(level + 1) * (threads + 3)]
+        assert off[0] == a and off[threads + 2] >= 1
+        dealt = list(arrays["part"][off[0]:off[threads + 1]])
+        assert sorted(dealt) == heads                         # each chain once
+        costs = np.where(np.isfinite(per[heads]), per[heads], 0.0)
+        large = 0.25 * costs.sum() / threads
+        runs = []
+        for t in range(threads):
+            share = list(arrays["part"][off[1 + t]:off[2 + t]])
+            small = [q for q in share if not per[q] > large]
+            assert small == sorted(small)                     # in list order
+            runs.append(small)
+        small_all = [q for q in heads if not per[q] > large]
+        assert sum(runs, []) == small_all                     # thread 0's run, then thread 1's
 @pytest.mark.parametrize("eager", [False, True], ids=["measured", "every level"])
 def test_an_emt_plant_bit_identical_across_threads(eager, monkeypatch):
     """The plant of three feeders in the EMT domain, 2000 steps of 5 us."""

@@ -122,7 +122,8 @@ typedef struct gs_plist {
     double *cost;               /* per chain head: its fastest point while calibrating (s) */
     double *cost_total;         /* per chain head: cost x points, summed over the calibrations */
     int *part;                  /* chain heads, level by level, thread by thread */
-    int *part0;                 /* per level, nthreads + 2 offsets into part (partition) */
+    int *part0;                 /* per level, nthreads + 2 offsets into part and the
+                                 * chains per claim (partition) */
     int *spread;                /* per level: 1 = dispatch to the pool, 0 = run on the caller */
 } gs_plist;
 
@@ -238,6 +239,8 @@ static int run_actions(const gs_action *acts, int first, int count, gs_state *s)
 #define MEASURE_BLOCK 16
 #define MEASURE_EARLY 32        /* ... ended after this many points when the pool is clearly */
 #define MEASURE_CLEAR 1.25      /* slower: by this factor (a busy machine: often 2-4) */
+#define MEASURE_EARLY_WIN 64    /* ... and after this many when the pool is clearly faster */
+#define MEASURE_SKIP 3          /* measurements skipped after the pool won by MEASURE_CLEAR */
 #define CALIBRATE_EVERY 4096
 #define CALIBRATE_MOST (16 * CALIBRATE_EVERY)   /* the period doubles while the pool loses */
 /* A waiting thread spins SPIN_SLACK times the longest stretch of levels run on the caller
@@ -256,9 +259,9 @@ typedef struct {
 } gs_err;
 
 /* The job is one level: the caller runs its pinned calls, then every thread (the caller too)
- * claims the calls of its own share one at a time (the partition keeps an instance on the same
- * thread from point to point: its state stays in that core's cache), costliest first, then
- * those left in the others' shares. A thread that wakes late finds its share taken and costs
+ * claims the calls of its own share a few at a time (the partition keeps an instance on the
+ * same thread from point to point: its state stays in that core's cache), in partition's
+ * order, then those left in the others' shares (claim_calls). A thread that wakes late finds its share taken and costs
  * the caller nothing: only a call in progress is ever waited for. */
 typedef struct gs_pool {
     int nthreads;
@@ -279,6 +282,7 @@ typedef struct gs_pool {
     const gs_plist *pl;
     int level, check_finite, profile;
     uint32_t total;             /* calls of the job's shares */
+    uint32_t chunk;             /* chains per claim (the level's: partition) */
     double t, h;
     int err_lock, pad2;
     gs_err err;                 /* the failure at the lowest position of the job */
@@ -292,9 +296,11 @@ typedef struct gs_pool {
     int any_spread;             /* the partition sends at least one level to the pool */
     int64_t period;             /* points from one calibration to the next */
     int64_t calibrated;         /* points timed call by call, in all (cost_total's) */
+    int skip, measuring;        /* measurements still to skip; this period measured */
 } gs_pool;
 
 #define CLAIM_MAX 0xFFFF        /* calls per level a pool can take (more: the level runs in order) */
+#define CLAIM_S 1e-6            /* s of calls per claim of a thread (partition's chunk) */
 
 static void futex_wait(uint32_t *word, uint32_t value)
 {
@@ -371,8 +377,11 @@ static void record_error(gs_pool *P, const gs_err *e)
     __atomic_store_n(&P->err_lock, 0, __ATOMIC_RELEASE);
 }
 
-/* Claim and run chains of the current job until none is left (thread i): its own share first,
- * then the others'. The chains run are counted once per job, not one atomic add per chain. */
+/* Claim and run chains of the current job until none is left (thread i): its own share from
+ * the front, then the others' from the back (so a share's owner and a thief meet in its
+ * middle, and the owner keeps the instances it ran at the last point, in its core's cache),
+ * `chunk` chains per claim (one atomic per ~1 us of calls, not one per converter's 50 ns
+ * derivative set). The chains run are counted once per job, not one atomic add per chain. */
 static void claim_calls(gs_pool *P, int i)
 {
     uint32_t ran = 0, job = 0, total = 0;
@@ -386,21 +395,32 @@ static void claim_calls(gs_pool *P, int i)
             const gs_program *p = P->p;
             const gs_plist *pl = P->pl;
             int level = P->level, check_finite = P->check_finite, profile = P->profile;
-            uint32_t t_total = P->total;
+            uint32_t t_total = P->total, chunk = P->chunk;
             double t = P->t, h = P->h;
-            if (!__atomic_compare_exchange_n(word, &w, w + 1, 0, __ATOMIC_SEQ_CST,
+            uint32_t first, last;               /* the chains claimed: first .. last - 1 */
+            uint64_t mine;
+            if (d == 0) {
+                first = next, last = n - next > chunk ? next + chunk : n;
+                mine = (w & ~(uint64_t)CLAIM_MAX) | last;
+            } else {
+                last = n, first = n - next > chunk ? n - chunk : next;
+                mine = (w & ~((uint64_t)CLAIM_MAX << 16)) | ((uint64_t)first << 16);
+            }
+            if (!__atomic_compare_exchange_n(word, &w, mine, 0, __ATOMIC_SEQ_CST,
                                              __ATOMIC_SEQ_CST))
                 continue;
             if ((uint32_t)(w >> 32) != job) {       /* cannot happen with ran > 0: see below */
                 job = (uint32_t)(w >> 32), total = t_total;
             }
-            const int *off = pl->part0 + (size_t)level * (size_t)(P->nthreads + 2);
-            gs_err e;
-            e.code = 0;
-            if (run_task(p, pl, pl->part[off[1 + j] + (int)next], t, h, check_finite,
-                         profile ? &P->fmu_s[i][0] : NULL, &e))
-                record_error(P, &e);
-            ran++;
+            const int *off = pl->part0 + (size_t)level * (size_t)(P->nthreads + 3);
+            for (uint32_t c = first; c < last; c++) {
+                gs_err e;
+                e.code = 0;
+                if (run_task(p, pl, pl->part[off[1 + j] + (int)c], t, h, check_finite,
+                             profile ? &P->fmu_s[i][0] : NULL, &e))
+                    record_error(P, &e);
+            }
+            ran += last - first;
         }
     }
     /* the job cannot end (nor a next one start) before this add: claimed chains all belong to it */
@@ -441,9 +461,10 @@ static int run_level_pooled(const gs_program *p, const gs_plist *pl, int l, doub
 {
     gs_pool *P = p->pool;
     int T = P->nthreads;
-    const int *off = pl->part0 + (size_t)l * (size_t)(T + 2);
+    const int *off = pl->part0 + (size_t)l * (size_t)(T + 3);
     uint32_t n = (uint32_t)(off[T + 1] - off[1]);
     P->p = p, P->pl = pl, P->level = l, P->t = t, P->h = h, P->total = n;
+    P->chunk = off[T + 2] > 0 ? (uint32_t)off[T + 2] : 1;
     P->check_finite = s->check_finite, P->profile = s->profile;
     P->err.code = 0;
     STORE(&P->done, 0);
@@ -527,10 +548,15 @@ static int by_cost(const void *a, const void *b)
     return x->pos - y->pos;
 }
 
-/* Each level's layout for the pool (nthreads + 2 offsets): its pinned chains (the caller's),
- * then each thread's share of the others, dealt costliest first to the least loaded thread and
- * kept in that order (the order they are claimed in). A level goes to the pool when that
- * schedule saves at least dispatch_s per point against running it in order. */
+/* Each level's layout for the pool (nthreads + 2 offsets, then the chains per claim: about
+ * CLAIM_S of calls): its pinned chains (the caller's),
+ * then each thread's share of the others, in the order they are claimed in. The chains that
+ * are large against a thread's share (the network's step) are dealt first, costliest first to
+ * the least loaded thread; the many small ones (the converters') then fill the threads up to
+ * an equal load in list order, so that each thread's converters are a contiguous run: their
+ * slots in the shared buffers (values, their inputs' copies) are then written by one core, not
+ * by both in turn in every cache line. A level goes to the pool when that schedule saves at
+ * least dispatch_s per point against running it in order. */
 static void partition(int nthreads, gs_plist *pl, double dispatch_s)
 {
     int n = pl->level0[pl->nlevels];
@@ -556,22 +582,61 @@ static void partition(int nthreads, gs_plist *pl, double dispatch_s)
                 items[m].cost = c, items[m].pos = pos, m++;
             }
         }
-        qsort(items, (size_t)m, sizeof(gs_item), by_cost);
-        int *off = pl->part0 + (size_t)l * (size_t)(nthreads + 2);
+        int *off = pl->part0 + (size_t)l * (size_t)(nthreads + 3);
         off[0] = a;
+        /* large: more than a quarter of a thread's share, dealt first (`sorted`: the large
+         * ones' indices by cost; items stay in list order); owner[j]: item j's thread */
+        double large = 0.25 * total / nthreads, small = 0.0;
+        int nlarge = 0;
+        for (int j = 0; j < m; j++) owner[j] = -1;
+        gs_item *sorted = malloc(sizeof(gs_item) * (size_t)(m > 0 ? m : 1));
+        if (sorted == NULL) {
+            for (int q = 0; q < pl->nlevels; q++) pl->spread[q] = 0;
+            free(items), free(owner);
+            return;
+        }
         for (int j = 0; j < m; j++) {
+            if (items[j].cost > large) sorted[nlarge].cost = items[j].cost, sorted[nlarge++].pos = j;
+            else small += items[j].cost;
+        }
+        qsort(sorted, (size_t)nlarge, sizeof(gs_item), by_cost);
+        for (int q = 0; q < nlarge; q++) {
             int best = 0;
             for (int t = 1; t < nthreads; t++) if (load[t] < load[best]) best = t;
-            load[best] += items[j].cost + 1e-12;           /* equal costs dealt in turn */
-            owner[j] = best;
+            load[best] += sorted[q].cost + 1e-12;          /* equal costs dealt in turn */
+            owner[sorted[q].pos] = best;
         }
-        for (int t = 0; t < nthreads; t++) {
-            off[1 + t] = k;
-            for (int j = 0; j < m; j++) if (owner[j] == t) pl->part[k++] = items[j].pos;
+        free(sorted);
+        /* the small ones in list order: thread t takes them while the midpoint of the next
+         * one is below its equal share, the last thread what is left */
+        double level_s = 0.0;
+        for (int t = 0; t < nthreads; t++) level_s += load[t];
+        double share = (level_s + small) / nthreads;
+        int t = 0;
+        for (int j = 0; j < m; j++) {
+            if (owner[j] >= 0) continue;
+            while (t < nthreads - 1 && load[t] + 0.5 * items[j].cost > share) t++;
+            owner[j] = t;
+            load[t] += items[j].cost;
+        }
+        for (int u = 0; u < nthreads; u++) {          /* the large first, then the run */
+            off[1 + u] = k;
+            for (int j = 0; j < m; j++)
+                if (owner[j] == u && items[j].cost > large) pl->part[k++] = items[j].pos;
+            for (int j = 0; j < m; j++)
+                if (owner[j] == u && !(items[j].cost > large)) pl->part[k++] = items[j].pos;
         }
         off[nthreads + 1] = k;
+        /* chains per claim: about CLAIM_S of the small ones' calls, at most an eighth of a
+         * share (a thread preempted holding a claim holds the others up) */
+        int nsmall = m - nlarge;
+        double mean = nsmall > 0 ? small / nsmall : 0.0;
+        int chunk = mean > 0.0 ? (int)(CLAIM_S / mean) : 1;
+        int eighth = nsmall / (8 * nthreads);
+        if (chunk > eighth) chunk = eighth;
+        off[nthreads + 2] = chunk < 1 ? 1 : chunk;
         double most = 0.0;
-        for (int t = 0; t < nthreads; t++) if (load[t] > most) most = load[t];
+        for (int u = 0; u < nthreads; u++) if (load[u] > most) most = load[u];
         pl->spread[l] = m >= 1 && m <= CLAIM_MAX && k - a >= 2 && total - most >= dispatch_s;
     }
     free(items), free(owner);
@@ -592,6 +657,7 @@ static void set_phase(const gs_program *p, int phase)
         P->pooled = 0, P->left = CALIBRATE_POINTS;
         break;
     case PH_MEASURE:
+        P->measuring = 1;
         P->pooled = 0, P->left = MEASURE_POINTS;
         P->measured[0] = P->measured[1] = 0.0, P->samples[0] = P->samples[1] = 0;
         break;
@@ -603,11 +669,18 @@ static void set_phase(const gs_program *p, int phase)
             /* measuring costs the slower way's half of MEASURE_POINTS: rarer while it loses */
             P->period = P->pooled ? CALIBRATE_EVERY
                                   : (P->period * 2 < CALIBRATE_MOST ? P->period * 2 : CALIBRATE_MOST);
+            /* and the next few calibrations skip it after a clear win (its serial half costs
+             * 2-3 % of the points; the costs are still timed and dealt again every period) */
+            if (P->measuring)
+                P->skip = P->measuring == 1 && P->pooled && P->samples[0] > 0 && P->samples[1] > 0 &&
+                          P->measured[0] / (double)P->samples[0] >=
+                          MEASURE_CLEAR * P->measured[1] / (double)P->samples[1] ? MEASURE_SKIP : 0;
         } else {
             P->pooled = P->any_spread;
             P->period = CALIBRATE_EVERY;
         }
-        int64_t used = CALIBRATE_POINTS + (P->adaptive && P->any_spread ? MEASURE_POINTS : 0);
+        int64_t used = CALIBRATE_POINTS + (P->measuring ? MEASURE_POINTS : 0);
+        P->measuring = 0;
         P->left = P->period > used ? P->period - used : 1;
     }
     }
@@ -628,14 +701,19 @@ static void pool_tick(const gs_program *p)
     }
     if (--P->left > 0) {
         if (P->phase != PH_MEASURE || P->left % MEASURE_BLOCK != 0) return;
-        /* a clear loss after MEASURE_EARLY points ends the measurement (its slow half costs) */
-        if (!(MEASURE_POINTS - P->left >= MEASURE_EARLY && P->samples[0] > 0 &&
-              P->samples[1] > 0 && P->measured[1] / (double)P->samples[1] >
-              MEASURE_CLEAR * P->measured[0] / (double)P->samples[0])) {
+        /* a clear loss after MEASURE_EARLY points ends the measurement (its slow half costs),
+         * so does a clear win after MEASURE_EARLY_WIN (then no measurement is skipped) */
+        int64_t seen = MEASURE_POINTS - P->left;
+        double in_order = P->samples[0] > 0 ? P->measured[0] / (double)P->samples[0] : 0.0;
+        double pooled = P->samples[1] > 0 ? P->measured[1] / (double)P->samples[1] : 0.0;
+        int lost = seen >= MEASURE_EARLY && in_order > 0 && pooled > MEASURE_CLEAR * in_order;
+        int won = seen >= MEASURE_EARLY_WIN && pooled > 0 && in_order > MEASURE_CLEAR * pooled;
+        if (!lost && !won) {
             P->pooled = !P->pooled;
             P->last_tick = 0.0;         /* the first point of a block belongs to neither */
             return;
         }
+        if (won) P->measuring = 2;      /* ended early: PH_RUN skips no measurement */
     }
     switch (P->phase) {
     case PH_CALIBRATE: {
@@ -664,7 +742,12 @@ static void pool_tick(const gs_program *p)
         double spin = SPIN_SLACK * serial;
         spin = spin < P->spin_least ? P->spin_least : spin > SPIN_MOST ? SPIN_MOST : spin;
         __atomic_store(&P->spin_s, &spin, __ATOMIC_RELAXED);     /* the workers read it */
-        set_phase(p, P->adaptive && P->any_spread ? PH_MEASURE : PH_RUN);
+        if (P->adaptive && P->any_spread && P->skip > 0 && P->samples[0] > 0 && P->samples[1] > 0) {
+            P->skip -= 1;
+            set_phase(p, PH_RUN);           /* the last measurement's word stands */
+        } else {
+            set_phase(p, P->adaptive && P->any_spread ? PH_MEASURE : PH_RUN);
+        }
         break;
     }
     case PH_MEASURE: set_phase(p, PH_RUN); break;
