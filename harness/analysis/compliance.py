@@ -171,6 +171,7 @@ def unreliable(entry: dict | None) -> str | None:
     return (entry.get("numerically_unstable") or {}).get("reason") or verdicts.NUMERICALLY_UNSTABLE
 
 
+@np.errstate(invalid="ignore", divide="ignore", over="ignore")
 def evaluate(results: pd.DataFrame, system: PowerSystem, converters: list[str], checks: list,
              ratings: dict[str, float] | None = None, judged: dict | None = None) -> dict:
     """`{converter: [{"name", "quantity", "value", "min", "max", "pass", "margin", "window",

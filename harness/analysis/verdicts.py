@@ -169,6 +169,7 @@ def windows(system: PowerSystem, t: np.ndarray) -> dict[str, tuple[float, float]
     return out
 
 
+@np.errstate(invalid="ignore", divide="ignore", over="ignore")
 def classify(t: np.ndarray, rel_angle: np.ndarray, f_dev: np.ndarray, u_pll: np.ndarray,
              u_q: np.ndarray) -> dict:
     """Verdict and figures of one window from its trajectories (see the module doc)."""
@@ -299,6 +300,7 @@ def time_to_first_slip(t: np.ndarray, rel_angle: np.ndarray, t0: float) -> float
     return None if len(hit) == 0 else float(t[m][hit[0]] - t0)
 
 
+@np.errstate(invalid="ignore", divide="ignore", over="ignore")
 def assess(results: pd.DataFrame, system: PowerSystem, converters: list[str],
            strict: bool = False, step: float | None = None) -> dict:
     """Verdicts per converter and window, plus the FFC estimate against the theory.

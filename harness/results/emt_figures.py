@@ -60,35 +60,37 @@ def converter_phases_figure(df: pd.DataFrame, name: str, k: int, out: Path, titl
     zoom_rows = (1 if i is None else 2) if events else 0
     rows = zoom_rows + (1 if i_f is None else 2)
     fig = plt.figure(figsize=(9, 2.0 * rows + 0.8))
-    grid = fig.add_gridspec(rows, max(1, len(events)))
-    for col, (te, what) in enumerate(events):
-        ax = fig.add_subplot(grid[0, col])
-        _zoom(ax, t, u, te, f_nom, "u (p.u. peak)")
-        ax.set_title(f"{what}, t = {te:g} s", fontsize=9)
-        if col == 0:
-            ax.legend(loc="upper right", fontsize=7, ncol=3)
-        if i is not None:
-            ax_i = fig.add_subplot(grid[1, col], sharex=ax)
-            _zoom(ax_i, t, i, te, f_nom, "i (p.u. peak)")
-            ax_i.set_xlabel("time (s)")
-        else:
-            ax.set_xlabel("time (s)")
-    env = [(u_f, "u", "terminal voltage (p.u.)")] + ([] if i_f is None else [(i_f, "i", "current (p.u.)")])
-    first = None
-    for row, (f, sym, label) in enumerate(env, start=zoom_rows):
-        ax = fig.add_subplot(grid[row, :], sharex=first)
-        first = first or ax
-        if fault is not None:
-            ax.axvspan(*fault, color=FAULT_COLOR, alpha=0.6, lw=0)
-        every = max(1, -(-len(f.t) // ENVELOPE_POINTS))
-        ax.plot(f.t[::every], np.abs(f.seq.pos[::every]), lw=1.0, label=f"|{sym}+|")
-        ax.plot(f.t[::every], np.abs(f.seq.neg[::every]), lw=1.0, label=f"|{sym}-|")
-        ax.set_ylabel(label)
-        ax.grid(True, lw=0.3)
-        ax.legend(loc="upper right", fontsize=8)
-    first.figure.axes[-1].set_xlabel("time (s)")
-    fig.suptitle(f"{title}: {name} (EMT)" if title else f"{name} (EMT)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
+    try:
+        grid = fig.add_gridspec(rows, max(1, len(events)))
+        for col, (te, what) in enumerate(events):
+            ax = fig.add_subplot(grid[0, col])
+            _zoom(ax, t, u, te, f_nom, "u (p.u. peak)")
+            ax.set_title(f"{what}, t = {te:g} s", fontsize=9)
+            if col == 0:
+                ax.legend(loc="upper right", fontsize=7, ncol=3)
+            if i is not None:
+                ax_i = fig.add_subplot(grid[1, col], sharex=ax)
+                _zoom(ax_i, t, i, te, f_nom, "i (p.u. peak)")
+                ax_i.set_xlabel("time (s)")
+            else:
+                ax.set_xlabel("time (s)")
+        env = [(u_f, "u", "terminal voltage (p.u.)")] + ([] if i_f is None else [(i_f, "i", "current (p.u.)")])
+        first = None
+        for row, (f, sym, label) in enumerate(env, start=zoom_rows):
+            ax = fig.add_subplot(grid[row, :], sharex=first)
+            first = first or ax
+            if fault is not None:
+                ax.axvspan(*fault, color=FAULT_COLOR, alpha=0.6, lw=0)
+            every = max(1, -(-len(f.t) // ENVELOPE_POINTS))
+            ax.plot(f.t[::every], np.abs(f.seq.pos[::every]), lw=1.0, label=f"|{sym}+|")
+            ax.plot(f.t[::every], np.abs(f.seq.neg[::every]), lw=1.0, label=f"|{sym}-|")
+            ax.set_ylabel(label)
+            ax.grid(True, lw=0.3)
+            ax.legend(loc="upper right", fontsize=8)
+        first.figure.axes[-1].set_xlabel("time (s)")
+        fig.suptitle(f"{title}: {name} (EMT)" if title else f"{name} (EMT)", fontsize=10)
+        fig.tight_layout()
+        fig.savefig(out, dpi=120)
+    finally:
+        plt.close(fig)
     return out

@@ -68,20 +68,22 @@ def converter_figure(df: pd.DataFrame, name: str, out: Path, title: str = "",
     if not panels:
         return None
     fig, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(7, 1.9 * len(panels) + 0.6))
-    axes = np.atleast_1d(axes)
-    for ax, (label, lines) in zip(axes, panels):
-        _shade(ax, fault)
-        for y, n in lines:
-            ax.plot(t, y, lw=1.0, label=n)
-        ax.set_ylabel(label)
-        ax.grid(True, lw=0.3)
-        if len(lines) > 1:
-            ax.legend(loc="upper right", fontsize=8)
-    axes[-1].set_xlabel("time (s)")
-    fig.suptitle(f"{title}: {name}" if title else name, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
+    try:
+        axes = np.atleast_1d(axes)
+        for ax, (label, lines) in zip(axes, panels):
+            _shade(ax, fault)
+            for y, n in lines:
+                ax.plot(t, y, lw=1.0, label=n)
+            ax.set_ylabel(label)
+            ax.grid(True, lw=0.3)
+            if len(lines) > 1:
+                ax.legend(loc="upper right", fontsize=8)
+        axes[-1].set_xlabel("time (s)")
+        fig.suptitle(f"{title}: {name}" if title else name, fontsize=10)
+        fig.tight_layout()
+        fig.savefig(out, dpi=120)
+    finally:
+        plt.close(fig)
     return out
 
 
@@ -95,26 +97,28 @@ def overview_figure(df: pd.DataFrame, converters: Sequence[str], out: Path, titl
                     fault: tuple[float, float] | None = None, f_nom: float = 50.0) -> Path:
     t = df["time"].to_numpy(dtype=float)
     fig, axes = plt.subplots(3, 1, sharex=True, figsize=(7, 6.3))
-    for ax in axes:
-        _shade(ax, fault)
-        ax.grid(True, lw=0.3)
-    gcp = _gcp_magnitude(df, f_nom)
-    if gcp is not None:
-        axes[0].plot(t, gcp, "k", lw=1.0, label="GCP")
-    for name in converters:
-        for ax, var in zip(axes, ("u_mag", "u_q", "f_pll")):
-            y = _col(df, f"{name}.{var}")
-            if y is not None:
-                ax.plot(t, y, lw=1.0, label=name)
-    for ax, label in zip(axes, ("|u| (p.u.)", "u_q (p.u.)", "f_pll (Hz)")):
-        ax.set_ylabel(label)
-        if ax.lines:
-            ax.legend(loc="upper right", fontsize=8)
-    axes[-1].set_xlabel("time (s)")
-    fig.suptitle(title or "overview", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
+    try:
+        for ax in axes:
+            _shade(ax, fault)
+            ax.grid(True, lw=0.3)
+        gcp = _gcp_magnitude(df, f_nom)
+        if gcp is not None:
+            axes[0].plot(t, gcp, "k", lw=1.0, label="GCP")
+        for name in converters:
+            for ax, var in zip(axes, ("u_mag", "u_q", "f_pll")):
+                y = _col(df, f"{name}.{var}")
+                if y is not None:
+                    ax.plot(t, y, lw=1.0, label=name)
+        for ax, label in zip(axes, ("|u| (p.u.)", "u_q (p.u.)", "f_pll (Hz)")):
+            ax.set_ylabel(label)
+            if ax.lines:
+                ax.legend(loc="upper right", fontsize=8)
+        axes[-1].set_xlabel("time (s)")
+        fig.suptitle(title or "overview", fontsize=10)
+        fig.tight_layout()
+        fig.savefig(out, dpi=120)
+    finally:
+        plt.close(fig)
     return out
 
 
@@ -137,49 +141,51 @@ def plant_overview_figure(df: pd.DataFrame, converters: Sequence[str], out: Path
     highlight = [h for h in highlight if h in converters][:WORST_FIGURES]
     fig, axes = plt.subplots(4, 1, sharex=True, figsize=(9, 9.5), layout="constrained",
                              gridspec_kw={"height_ratios": [1, 1, 1, 1.3]})
-    for ax, var, label in zip(axes[:3], ("u_mag", "u_q", "f_pll"),
-                              ("|u| (p.u.)", "u_q (p.u.)", "f_pll (Hz)")):
-        _shade(ax, fault)
-        ax.grid(True, lw=0.3)
-        ax.set_ylabel(label)
-        y = _stack(df, converters, var)
-        if y is None:
-            continue
-        lo, mid, hi = np.nanmin(y, axis=1), np.nanmedian(y, axis=1), np.nanmax(y, axis=1)
-        ax.fill_between(t, lo, hi, color="0.75", lw=0, label=f"min-max of {y.shape[1]}")
-        ax.plot(t, mid, color="0.25", lw=1.0, label="median")
-        for name in highlight:
-            col = _col(df, f"{name}.{var}")
-            if col is not None:
-                ax.plot(t, col, lw=0.9, label=name)
-    gcp = _gcp_magnitude(df, f_nom)
-    if gcp is not None:
-        axes[0].plot(t, gcp, "k--", lw=0.8, label="GCP")
-    handles, labels = axes[0].get_legend_handles_labels()
-    if handles:
-        fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 6),
-                   fontsize=8, frameon=False)
-    strip = axes[3]
-    f = _stack(df, converters, "f_pll")
-    if f is not None:
-        every = max(1, len(t) // STRIP_COLUMNS)
-        dev = (f[::every] - f_grid).T
-        lim = float(np.nanpercentile(np.abs(dev), 99)) or 1.0
-        image = strip.imshow(dev, aspect="auto", interpolation="nearest", cmap="RdBu_r",
-                             vmin=-lim, vmax=lim, origin="upper",
-                             extent=(t[0], t[-1], dev.shape[0] + 0.5, 0.5))
-        # beside the whole column, so that all four panels keep one width and one time axis
-        fig.colorbar(image, ax=list(axes), label="f_pll - f_grid (Hz)", pad=0.01, shrink=0.27,
-                     anchor=(0.0, 0.0), aspect=12)
-        strip.set_ylabel("converter (network order)")
-        if fault is not None:
-            for x in fault:
-                strip.axvline(x, color="k", lw=0.6, ls=":")
-    strip.set_xlabel("time (s)")
-    fig.suptitle("\n".join([title or "overview", *notes]), fontsize=10 if not notes else 8)
-    fig.align_ylabels(axes)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    try:
+        for ax, var, label in zip(axes[:3], ("u_mag", "u_q", "f_pll"),
+                                  ("|u| (p.u.)", "u_q (p.u.)", "f_pll (Hz)")):
+            _shade(ax, fault)
+            ax.grid(True, lw=0.3)
+            ax.set_ylabel(label)
+            y = _stack(df, converters, var)
+            if y is None:
+                continue
+            lo, mid, hi = np.nanmin(y, axis=1), np.nanmedian(y, axis=1), np.nanmax(y, axis=1)
+            ax.fill_between(t, lo, hi, color="0.75", lw=0, label=f"min-max of {y.shape[1]}")
+            ax.plot(t, mid, color="0.25", lw=1.0, label="median")
+            for name in highlight:
+                col = _col(df, f"{name}.{var}")
+                if col is not None:
+                    ax.plot(t, col, lw=0.9, label=name)
+        gcp = _gcp_magnitude(df, f_nom)
+        if gcp is not None:
+            axes[0].plot(t, gcp, "k--", lw=0.8, label="GCP")
+        handles, labels = axes[0].get_legend_handles_labels()
+        if handles:
+            fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 6),
+                       fontsize=8, frameon=False)
+        strip = axes[3]
+        f = _stack(df, converters, "f_pll")
+        if f is not None:
+            every = max(1, len(t) // STRIP_COLUMNS)
+            dev = (f[::every] - f_grid).T
+            lim = float(np.nanpercentile(np.abs(dev), 99)) or 1.0
+            image = strip.imshow(dev, aspect="auto", interpolation="nearest", cmap="RdBu_r",
+                                 vmin=-lim, vmax=lim, origin="upper",
+                                 extent=(t[0], t[-1], dev.shape[0] + 0.5, 0.5))
+            # beside the whole column, so that all four panels keep one width and one time axis
+            fig.colorbar(image, ax=list(axes), label="f_pll - f_grid (Hz)", pad=0.01, shrink=0.27,
+                         anchor=(0.0, 0.0), aspect=12)
+            strip.set_ylabel("converter (network order)")
+            if fault is not None:
+                for x in fault:
+                    strip.axvline(x, color="k", lw=0.6, ls=":")
+        strip.set_xlabel("time (s)")
+        fig.suptitle("\n".join([title or "overview", *notes]), fontsize=10 if not notes else 8)
+        fig.align_ylabels(axes)
+        fig.savefig(out, dpi=110)
+    finally:
+        plt.close(fig)
     return out
 
 
@@ -187,24 +193,26 @@ def sweep_figure(runs: Sequence[tuple[str, pd.DataFrame]], converter: str, out: 
                  title: str = "", fault: tuple[float, float] | None = None) -> Path:
     """u_q and f_pll of one converter in every run of a sweep, overlaid (Fig. 15 style)."""
     fig, axes = plt.subplots(2, 1, sharex=True, figsize=(7, 5.6))
-    for ax in axes:
-        _shade(ax, fault)
-        ax.grid(True, lw=0.3)
-    for label, df in runs:
-        t = df["time"].to_numpy(dtype=float)
-        for ax, var in zip(axes, ("u_q", "f_pll")):
-            y = _col(df, f"{converter}.{var}")
-            if y is not None:
-                ax.plot(t, y, lw=1.0, label=label)
-    axes[0].set_ylabel("u_q (p.u.)")
-    axes[1].set_ylabel("f_pll (Hz)")
-    axes[1].set_xlabel("time (s)")
-    fig.suptitle(title or f"{converter}: sweep", fontsize=10)
-    handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=8, frameon=False)
-    fig.tight_layout(rect=(0, 0.04 + 0.035 * ((len(labels) + 2) // 3), 1, 1))
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
+    try:
+        for ax in axes:
+            _shade(ax, fault)
+            ax.grid(True, lw=0.3)
+        for label, df in runs:
+            t = df["time"].to_numpy(dtype=float)
+            for ax, var in zip(axes, ("u_q", "f_pll")):
+                y = _col(df, f"{converter}.{var}")
+                if y is not None:
+                    ax.plot(t, y, lw=1.0, label=label)
+        axes[0].set_ylabel("u_q (p.u.)")
+        axes[1].set_ylabel("f_pll (Hz)")
+        axes[1].set_xlabel("time (s)")
+        fig.suptitle(title or f"{converter}: sweep", fontsize=10)
+        handles, labels = axes[0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=8, frameon=False)
+        fig.tight_layout(rect=(0, 0.04 + 0.035 * ((len(labels) + 2) // 3), 1, 1))
+        fig.savefig(out, dpi=120)
+    finally:
+        plt.close(fig)
     return out
 
 
