@@ -226,6 +226,17 @@ static uint32_t refresh(uint32_t i) {
     return fresh;
 }
 
+/* A queued call that failed: logged with how many values it carried; the slot's queue_op says
+   which call it was, for the shim's error text. */
+static fmi2Status queued_call_failed(gsi_slot *S, fmi2Status s, const char *call, uint32_t n,
+                                     int32_t op) {
+    char text[128];
+    snprintf(text, sizeof text, "%s (of %u queued values) returned %s", call, n, status_name(s));
+    append_log(S, s, "isolation", text);
+    S->queue_op = op;
+    return s;
+}
+
 /* A slot's queue: its real sets, input derivatives and deferred step, then the refresh. */
 static fmi2Status serve_queue(uint32_t i) {
     gsi_slot *S = gsi_slot_at(R, i);
@@ -239,39 +250,18 @@ static fmi2Status serve_queue(uint32_t i) {
     if (S->n_pset) {
         begin((int32_t)i, GSI_SET_REAL);
         s = F.SetReal(C[i], S->pset_vr, S->n_pset, S->pset_val);
-        if (s > 1) {
-            char text[128];
-            snprintf(text, sizeof text, "fmi2SetReal (of %u queued values) returned %s", S->n_pset,
-                     status_name(s));
-            append_log(S, s, "isolation", text);
-            S->queue_op = GSI_SET_REAL;
-            return s;
-        }
+        if (s > 1) return queued_call_failed(S, s, "fmi2SetReal", S->n_pset, GSI_SET_REAL);
     }
     if (S->n_pint) {
         begin((int32_t)i, GSI_SET_INTEGER);
         r = F.SetInteger(C[i], S->pint_vr, S->n_pint, S->pint_val);
-        if (r > 1) {
-            char text[128];
-            snprintf(text, sizeof text, "fmi2SetInteger (of %u queued values) returned %s",
-                     S->n_pint, status_name(r));
-            append_log(S, r, "isolation", text);
-            S->queue_op = GSI_SET_INTEGER_Q;
-            return r;
-        }
+        if (r > 1) return queued_call_failed(S, r, "fmi2SetInteger", S->n_pint, GSI_SET_INTEGER_Q);
         if (r > s) s = r;
     }
     if (S->n_pbool) {
         begin((int32_t)i, GSI_SET_BOOLEAN);
         r = F.SetBoolean(C[i], S->pbool_vr, S->n_pbool, S->pbool_val);
-        if (r > 1) {
-            char text[128];
-            snprintf(text, sizeof text, "fmi2SetBoolean (of %u queued values) returned %s",
-                     S->n_pbool, status_name(r));
-            append_log(S, r, "isolation", text);
-            S->queue_op = GSI_SET_BOOLEAN_Q;
-            return r;
-        }
+        if (r > 1) return queued_call_failed(S, r, "fmi2SetBoolean", S->n_pbool, GSI_SET_BOOLEAN_Q);
         if (r > s) s = r;
     }
     if (S->n_pder) {
