@@ -2,7 +2,7 @@
 
     python benchmarks/isolation_overhead.py [--steps 20000] [--repeat 5] [--no-case-a]
                                             [--plants 50 200] [--plant-stop 0.1] [--profile]
-                                            [--spin-modes]
+                                            [--spin-modes] [--ssp ARCHIVE [--ssp-stop 1.0]]
 
 - "acme" is the vendor-like converter of the isolation tests (tests/isolation/acme_converter.c,
   hand-written FMI 2.0, built here with the system compiler): one instance whose output y is
@@ -12,8 +12,17 @@
 - "loop": two acme instances in an algebraic loop (z = k u feeds through), iterated to the
   fixed point at each communication point, like the two FMUs of the crane demo. Both live in
   one host, which iterates the loop itself: one message per point, the queued steps in it
-  (harness/fmu/isolation/README.md, *Algebraic loops*). Target (issue 26): within 3x of
+  (harness/fmu/isolation/README.md, *Algebraic loops*). An acme step costs about 0.1 us, so
+  this case shows the message's own cost, not a ratio a real model would see.
+- "crane-like loop": the same loop between two different binaries, as the crane demo's
+  controller and crane are, the second integrating with 1000 substeps per step, so that the
+  pair costs per step in-process about what the OSP crane demo does (KnuckleBoomCrane and
+  CraneController, 10000 steps of 0.1 ms: 12-27 us per step in-process on the 2-core machine
+  this was written on). The loop's members share one host whatever their binaries
+  (harness/master/hosting.py), which iterates the loop. Target (issue 26): within 3x of
   in-process.
+- `--ssp ARCHIVE` (e.g. the crane demo's demo.ssp from libcosim's test data, not shipped
+  here): that system too, in-process against isolated, `--ssp-stop` simulated seconds.
 - "Case A" (unless --no-case-a) is scenarios/case_a_ffc.toml with the reference converter vsc1
   isolated or not (grid and network in-process): the reference VSC declares output
   derivatives, so with linear input extrapolation each step costs two round trips (the output
@@ -135,21 +144,36 @@ def acme_system(fmu: Path, steps: int, isolation: str) -> System:
                         input_extrapolation="hold"))
 
 
-def loop_system(fmu: Path, steps: int, isolation: str) -> System:
+#: Euler substeps per step of the crane-like loop's second binary (the docstring says why)
+CRANE_SUBSTEPS = 1000
+
+
+def loop_system(fmu: Path, steps: int, isolation: str, fmu2: Path | None = None) -> System:
     """Two acme instances in an algebraic loop (z = k u is direct feedthrough): u1 = 1 + 0.3 z2,
     u2 = 0.3 z1, iterated to the fixed point at every communication point (the shape of the
-    crane demo's two FMUs). `isolation` "each": isolated, a host per instance."""
+    crane demo's two FMUs); acme2 of `fmu2` when given (another binary, like the crane demo's
+    controller and crane). `isolation` "each": isolated, a host per instance."""
     h = 1e-4
     own = isolation == "each"
     isolation = "process" if own else isolation
     return System(
         (Component("acme1", fmu, {"u": 0.0}, isolation=isolation),
-         Component("acme2", fmu, {"u": 0.0}, isolation=isolation)),
+         Component("acme2", fmu2 or fmu, {"u": 0.0}, isolation=isolation)),
         (Connection("acme2.z", "acme1.u", gain=0.3, offset=1.0),
          Connection("acme1.z", "acme2.u", gain=0.3)),
         options=Options(stop=steps * h, step=h, output_interval=steps * h, initialization="none",
                         input_extrapolation="hold", algebraic_loops="iterate",
                         host_per_instance=own))
+
+
+def ssp_system(path: Path, stop: float, isolation: str) -> System:
+    """The system of an SSP archive, run to `stop` with every FMU isolated or none."""
+    from harness.ssp.read import read_ssp
+
+    study = read_ssp(path)
+    o = study.system.options
+    return replace(study.system, options=replace(o, stop=stop, output_interval=None,
+                                                 isolation=isolation))
 
 
 def case_a_system(steps: int, isolation: str) -> System:
@@ -282,6 +306,8 @@ def main() -> None:
                     help="the plants' shared hosts also with spinning forced on and off")
     ap.add_argument("--profile", action="store_true",
                     help="time each message to the hosts (wake-up, work, waits) and print it")
+    ap.add_argument("--ssp", type=Path, help="also time this SSP archive in-process and isolated")
+    ap.add_argument("--ssp-stop", type=float, default=1.0)
     args = ap.parse_args()
     if args.profile:
         import os
@@ -289,17 +315,23 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for n in args.plants:
             compare_plant(Path(tmp), n, args.plant_stop, args.plant_repeat, args.spin_modes)
-    if args.no_acme:
-        return
-    with tempfile.TemporaryDirectory() as tmp:
-        fmu = build_vendor_fmu(Path(tmp) / "acme.fmu")
-        timed(acme_system(fmu, 200, "process"))          # build the shim and host first
-        compare(f"acme (vendor-like, hold), {args.steps} steps, median of {args.repeat}",
-                lambda mode: acme_system(fmu, args.steps, mode), args.repeat)
-        steps = min(args.steps, 4000)
-        compare(f"loop of two acme (iterated each step), {steps} steps, median of {args.repeat}",
-                lambda mode: loop_system(fmu, steps, mode), args.repeat,
-                "(issue 26): isolated within 3x of in-process", each=True)
+    if not args.no_acme:
+        with tempfile.TemporaryDirectory() as tmp:
+            fmu = build_vendor_fmu(Path(tmp) / "acme.fmu")
+            timed(acme_system(fmu, 200, "process"))          # build the shim and host first
+            compare(f"acme (vendor-like, hold), {args.steps} steps, median of {args.repeat}",
+                    lambda mode: acme_system(fmu, args.steps, mode), args.repeat)
+            steps = min(args.steps, 4000)
+            compare(f"loop of two acme (iterated each step), {steps} steps, median of {args.repeat}",
+                    lambda mode: loop_system(fmu, steps, mode), args.repeat, each=True)
+            crane = build_vendor_fmu(Path(tmp) / "acme_crane.fmu", substeps=CRANE_SUBSTEPS)
+            compare(f"crane-like loop (two binaries, {CRANE_SUBSTEPS} substeps in the second), "
+                    f"{steps} steps, median of {args.repeat}",
+                    lambda mode: loop_system(fmu, steps, mode, crane), args.repeat,
+                    "(issue 26): isolated within 3x of in-process", each=True)
+    if args.ssp is not None:
+        compare(f"{args.ssp.name}, {args.ssp_stop:g} s, median of {args.repeat}",
+                lambda mode: ssp_system(args.ssp, args.ssp_stop, mode), args.repeat)
     if not args.no_case_a:
         steps = min(args.steps, 4000)
         compare(f"Case A, vsc1 isolated or not (linear extrapolation), {steps} steps, "

@@ -24,14 +24,16 @@ _ISOLATED: "weakref.WeakValueDictionary[int, Instance]" = weakref.WeakValueDicti
 
 class Instance:
     def __init__(self, archive: FmuArchive, name: str, *, isolated: bool = False,
-                 call_timeout: float | None = None, own_host: bool = False):
+                 call_timeout: float | None = None, own_host: bool = False,
+                 host_group: str | None = None):
         """`call_timeout` (s, isolated only): an FMI call that takes longer kills the process;
         `own_host` (isolated only): a host process of its own, not shared with the other
-        instances of the same binary."""
+        instances of the same binary; `host_group` (isolated only): share a host with the
+        instances of this group instead of those of the same binary."""
         self.isolated = isolated
         if isolated:
             from harness.fmu import isolation
-            isolation.configure(archive, call_timeout, exclusive=own_host)
+            isolation.configure(archive, call_timeout, exclusive=own_host, group=host_group)
             lib = isolation.shim_library()
         else:
             if archive.only_once_per_process and archive.instances > 0:

@@ -53,6 +53,7 @@ Modules, each importing only those above it:
   actions         the value pass as raw FMI calls, and the loops that run and iterate them
   derivatives     the same for the derivative pass (input extrapolation)
   events, recording, initialization
+  hosting         which isolated instances share a host beyond their binary's (loop members)
   health          the non-finite check and its message (shared with any other run loop)
   native          the same passes, stepping and recording in C
   threads         how many threads, and which FMUs may be called from several
@@ -76,6 +77,7 @@ from harness.master.errors import MasterError, RunTimeoutError
 from harness.master.events import SAME_POINT, build_events
 from harness.master.graph import Loop
 from harness.master.health import check_finite
+from harness.master.hosting import loop_host_groups
 from harness.master.initialization import (STEADY_STATE_TOLERANCE, instantiate, solve_steady_state,
                                            start_time)
 from harness.master.native import (DONE, EVENT, FULL, LIMIT, ROWS, NativeLoop, NativeUnavailable,
@@ -187,7 +189,8 @@ class Master:
 
     # ====================================================================== instantiation
     def _instantiate(self) -> None:
-        instantiate(self._units, self.options)
+        instantiate(self._units, self.options,
+                    loop_host_groups(self._units, self.loops, self.options))
         if self._deadline is not None:      # isolated FMUs are killed in a call that outlasts it
             for u in self._units.values():
                 u.instance.set_deadline(self._deadline, self.options.run_timeout)

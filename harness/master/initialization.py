@@ -29,12 +29,16 @@ def start_time(o: Options) -> float:
     return o.start - o.settle_time if o.initialization == "settle" else o.start
 
 
-def instantiate(units: dict[str, Unit], o: Options) -> None:
-    """Instantiate every unit, set up its experiment and set its parameters."""
+def instantiate(units: dict[str, Unit], o: Options,
+                host_groups: dict[str, str] | None = None) -> None:
+    """Instantiate every unit, set up its experiment and set its parameters; `host_groups`:
+    the isolated units that share a host with other binaries' (`harness.master.hosting`)."""
     t0 = start_time(o)
+    host_groups = host_groups or {}
     for unit in units.values():
         unit.instance = Instance(unit.archive, unit.name, isolated=unit.isolated,
-                                 call_timeout=o.step_timeout, own_host=o.host_per_instance)
+                                 call_timeout=o.step_timeout, own_host=o.host_per_instance,
+                                 host_group=host_groups.get(unit.name))
         unit.instance.setup_experiment(t0, o.stop)
         for pname, value in unit.component.parameters.items():
             var = unit.archive.variables.get(pname)

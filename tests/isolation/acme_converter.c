@@ -1,6 +1,7 @@
 /* A hand-written FMI 2.0 co-simulation FMU standing in for a vendor's converter binary.
  *
- * y' = (u - y) / T (explicit Euler, 10 substeps per step), z = k u (direct feedthrough).
+ * y' = (u - y) / T (explicit Euler, ACME_SUBSTEPS substeps per step, 10 unless the build says
+ * otherwise: a costlier model is a different binary), z = k u (direct feedthrough).
  * Misbehaviour on demand, from parameters: crash_at (segfault in fmi2DoStep once t >= crash_at),
  * hang_at (never returns from fmi2DoStep), error_at (fmi2Error with a logged reason),
  * exit_at (the process exits), all off when negative; in fmi2GetReal of z once the FMU's time
@@ -17,6 +18,9 @@
 #include <unistd.h>
 
 #define EXPORT __attribute__((visibility("default")))
+#ifndef ACME_SUBSTEPS
+#define ACME_SUBSTEPS 10
+#endif
 typedef void *fmi2Component;
 typedef int fmi2Status;
 typedef struct {
@@ -163,8 +167,8 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, double t, double h, int noSetPrior
         say(3, "logStatusError", "acme: DC-link overvoltage trip at t = %g s", t);
         return 3;
     }
-    double dt = h / 10;
-    for (int i = 0; i < 10; i++) M.v[Y] += dt * (M.v[U] - M.v[Y]) / M.v[T];
+    double dt = h / ACME_SUBSTEPS;
+    for (int i = 0; i < ACME_SUBSTEPS; i++) M.v[Y] += dt * (M.v[U] - M.v[Y]) / M.v[T];
     M.time = t + h;
     return 0;
 }

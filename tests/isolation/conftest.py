@@ -19,3 +19,9 @@ def acme(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def acme_once(tmp_path_factory) -> Path:
     return build_vendor_fmu(tmp_path_factory.mktemp("acme_once") / "acme_once.fmu", once=True)
+
+
+@pytest.fixture(scope="session")
+def acme_heavy(tmp_path_factory) -> Path:
+    """Another binary of the same model: 50 substeps per step."""
+    return build_vendor_fmu(tmp_path_factory.mktemp("acme_heavy") / "acme_heavy.fmu", substeps=50)

@@ -38,8 +38,8 @@ class Rows:
             self.sent = isolation.messages() - self.sent
 
 
-def _run(fmu: Path, isolation_mode: str, steps: int = 300, **params):
-    system = loop_system(fmu, steps, isolation_mode)
+def _run(fmu: Path, isolation_mode: str, steps: int = 300, fmu2: Path | None = None, **params):
+    system = loop_system(fmu, steps, isolation_mode, fmu2)
     comps = tuple(replace(c, parameters={**c.parameters, **params.get(c.name, {})})
                   for c in system.components)
     system = replace(system, components=comps, options=replace(system.options, output_interval=None))
@@ -63,6 +63,37 @@ def test_a_loop_in_one_host_is_iterated_there_bit_identical_one_message_per_poin
     assert rows_in[-1, 1:].tolist() != rows_in[50, 1:].tolist()
     # the queued steps and the iteration travel in one message
     assert per_point == 1.0
+
+
+def test_the_members_of_a_loop_share_a_host_whatever_their_binaries(acme, acme_heavy):
+    # acme2 is another binary (the crane demo's controller and crane): by default each binary
+    # has its host, but a loop's members are placed in one, which iterates the loop
+    local, rows_in, _ = _run(acme, "none", fmu2=acme_heavy)
+    hosted, rows_iso, per_point = _run(acme, "process", fmu2=acme_heavy)
+    assert any(n.startswith("loops: acme2.z -> acme1.u") for n in hosted.notes)
+    np.testing.assert_array_equal(rows_iso, rows_in)
+    assert per_point == 1.0
+    # the two binaries really differ: acme_heavy integrates with 50 substeps, acme with 10
+    _, rows_same, _ = _run(acme, "none")
+    assert not np.array_equal(rows_same, rows_in)
+
+
+def test_a_loop_of_two_binaries_with_a_host_each_is_iterated_call_by_call(acme, acme_heavy):
+    hosted, rows_iso, per_point = _run(acme, "each", fmu2=acme_heavy)
+    assert not any(n.startswith("loops:") for n in hosted.notes)
+    _, rows_in, _ = _run(acme, "none", fmu2=acme_heavy)
+    np.testing.assert_array_equal(rows_iso, rows_in)
+    assert per_point > 1.5
+
+
+def test_a_once_per_process_member_keeps_its_own_host(acme, acme_once):
+    # acme_once declares canBeInstantiatedOnlyOncePerProcess: never placed with another
+    # instance, so the loop spans two hosts and is iterated call by call, with the same values
+    hosted, rows_iso, per_point = _run(acme, "process", fmu2=acme_once)
+    assert not any(n.startswith("loops:") for n in hosted.notes)
+    _, rows_in, _ = _run(acme, "none", fmu2=acme_once)
+    np.testing.assert_array_equal(rows_iso, rows_in)
+    assert per_point > 1.5
 
 
 def test_a_loop_in_a_host_runs_on_the_callers_thread_with_a_pool(acme):
@@ -95,8 +126,10 @@ def test_a_loop_with_an_in_process_member_keeps_the_executors_iteration(acme):
     assert rec.sent / 200 > 1.5            # one message per read of acme1's output
 
 
-def loop_scenario(folder: Path, fmu: Path, acme2: dict, simulation: str = "") -> Path:
-    """The benchmark's loop as a scenario: u1 = 1 + 0.3 z2, u2 = 0.3 z1, 1 s in steps of 1 ms."""
+def loop_scenario(folder: Path, fmu: Path, acme2: dict, simulation: str = "",
+                  fmu2: Path | None = None) -> Path:
+    """The benchmark's loop as a scenario: u1 = 1 + 0.3 z2, u2 = 0.3 z1, 1 s in steps of 1 ms
+    (acme2 of `fmu2` when given)."""
     body = ", ".join(f"{k} = {v!r}" for k, v in acme2.items())
     path = folder / "loop.toml"
     path.write_text(f"""[[components]]
@@ -105,7 +138,7 @@ fmu = "{fmu}"
 
 [[components]]
 name = "acme2"
-fmu = "{fmu}"
+fmu = "{fmu2 or fmu}"
 parameters = {{ {body} }}
 
 [[connections]]
@@ -185,3 +218,14 @@ def test_a_host_that_dies_mid_iteration_names_the_instance(tmp_path, capsys, acm
     kept = (tmp_path / "out" / "results.csv").read_bytes().splitlines()
     assert len(kept) == summary(tmp_path / "out")["rows"] + 1 >= 400
     assert kept == (ref / "out" / "results.csv").read_bytes().splitlines()[:len(kept)]
+
+
+def test_a_shared_host_of_two_binaries_that_dies_names_the_instance_and_its_fmu(tmp_path, capsys,
+                                                                               acme, acme_heavy):
+    status, err = run(capsys, loop_scenario(tmp_path, acme, {"get_crash_at": 0.5}, fmu2=acme_heavy),
+                      tmp_path / "out")
+    assert status == 3, err
+    assert "the process running acme_heavy.fmu" in err
+    assert "during fmi2GetReal of acme2" in err
+    assert "all 2 instances served by that process are lost with it" in err
+    assert summary(tmp_path / "out")["rows"] >= 400

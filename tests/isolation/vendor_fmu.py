@@ -58,11 +58,14 @@ def model_description(once: bool) -> str:
 """
 
 
-def build_vendor_fmu(path: Path, *, once: bool = False) -> Path:
-    """Acme's converter FMU at `path` (binary compiled with the system compiler, cached)."""
-    source = ("#define ACME_ONCE 1\n" if once else "") + SOURCE.read_text()
-    binary = build("test-acme-converter-once" if once else "test-acme-converter",
-                   {"acme_converter.c": source})
+def build_vendor_fmu(path: Path, *, once: bool = False, substeps: int = 10) -> Path:
+    """Acme's converter FMU at `path` (binary compiled with the system compiler, cached);
+    `substeps`: Euler substeps per step (another count is another binary, costlier per step)."""
+    source = (("#define ACME_ONCE 1\n" if once else "")
+              + (f"#define ACME_SUBSTEPS {substeps}\n" if substeps != 10 else "") + SOURCE.read_text())
+    name = "test-acme-converter" + ("-once" if once else "") + (
+        f"-{substeps}" if substeps != 10 else "")
+    binary = build(name, {"acme_converter.c": source})
     with zipfile.ZipFile(path, "w") as zf:
         zf.writestr("modelDescription.xml", model_description(once))
         zf.write(binary, f"binaries/linux64/{IDENTIFIER}.so")

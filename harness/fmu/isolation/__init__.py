@@ -87,11 +87,12 @@ def shim_library():
     return lib
 
 
-def configure(archive, timeout: float | None, exclusive: bool = False) -> None:
+def configure(archive, timeout: float | None, exclusive: bool = False,
+              group: str | None = None) -> None:
     """Tell the shim what the next fmi2Instantiate runs: `archive`'s binary in a host process
-    (shared with the other instances of that binary unless `exclusive` or the FMU can be
-    instantiated only once per process), the call timeout (s, None = none) and which Real
-    outputs to cache."""
+    (shared with the other instances of its `group`, by default those of the same binary,
+    unless `exclusive` or the FMU can be instantiated only once per process), the call timeout
+    (s, None = none) and which Real outputs to cache."""
     lib = shim_library()
     real = {n: v for n, v in archive.variables.items() if v.type == "Real"}
     outs = [n for n in archive.outputs if n in real]
@@ -109,16 +110,17 @@ def configure(archive, timeout: float | None, exclusive: bool = False) -> None:
         str(host_executable()).encode(), str(archive.binary_path).encode(),
         archive.label.encode(), float(timeout or 0.0), len(outs), out_vr, len(ins), in_vr,
         bytes(dep) or b"\0", int(archive.max_output_derivative_order >= 1),
-        int(exclusive or archive.only_once_per_process), _group(archive.binary_path))
+        int(exclusive or archive.only_once_per_process),
+        group.encode() if group is not None else binary_group(archive.binary_path))
     if status != 0:
         from harness.fmu.errors import FmuCheckError
         raise FmuCheckError(f"{archive.label}: too many outputs or too long a path for the "
                             "isolated process")
 
 
-def _group(binary) -> bytes:
-    """Which instances may share a host: those of the same binary, by content (every archive
-    unpacks a copy of its own)."""
+def binary_group(binary) -> bytes:
+    """The default host group of a binary's instances: its content's digest (every archive
+    unpacks a copy of its own, so equal binaries are told by content, not path)."""
     st = Path(binary).stat()
     return _digest(str(binary), st.st_mtime_ns, st.st_size)
 

@@ -1,8 +1,10 @@
-/* A host process of isolated FMU instances: loads the FMU's real binary and serves the shim's
+/* A host process of isolated FMU instances: loads the FMUs' real binaries and serves the shim's
  * messages for the instances of its slots (protocol.h) until the last of them is freed or the
- * parent dies.
+ * parent dies. The instances of one host may be of several binaries (the members of an
+ * algebraic loop share a host: README.md); each slot calls its own binary's functions.
  *
- * usage: gridsync-fmu-host SHM_FD BINARY LABEL   (LABEL: the FMU file's name, for messages)
+ * usage: gridsync-fmu-host SHM_FD BINARY LABEL   (the first instance's binary, loaded at once;
+ *        LABEL: its FMU file's name, for messages; the others name theirs when instantiated)
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -38,7 +40,7 @@ typedef fmi2Status (*Size_t)(fmi2Component, void *, size_t *);
 typedef fmi2Status (*Ser_t)(fmi2Component, void *, char *, size_t);
 typedef fmi2Status (*DeSer_t)(fmi2Component, const char *, size_t, void **);
 
-static struct {
+typedef struct {
     Instantiate_t Instantiate; Free_t FreeInstance; SetDebug_t SetDebugLogging; Setup_t SetupExperiment;
     Plain_t EnterInitializationMode, ExitInitializationMode, Terminate, Reset;
     GetR_t GetReal; SetR_t SetReal; GetI_t GetInteger, GetBoolean; SetI_t SetInteger, SetBoolean;
@@ -46,7 +48,18 @@ static struct {
     GetS_t GetString; SetS_t SetString;
     GetSt_t GetFMUstate, FreeFMUstate; SetSt_t SetFMUstate; Size_t SerializedFMUstateSize;
     Ser_t SerializeFMUstate; DeSer_t DeSerializeFMUstate;
-} F;
+} Fmi;
+
+#define GSI_BINARIES 64              /* binaries one host process loads */
+typedef struct {
+    char path[4096];
+    char error[1024];                /* why it could not be loaded ("": it was) */
+    Fmi f;
+} Binary;
+static Binary binaries[GSI_BINARIES];
+static int nbinaries;
+static const Fmi *FN[GSI_SLOTS];     /* per slot: its instance's binary */
+#define FMI(i) (*FN[i])
 
 static void *R;                      /* the shared region: header and slots */
 static gsi_hdr *H;
@@ -54,7 +67,7 @@ static fmi2Component C[GSI_SLOTS];
 static int initialized[GSI_SLOTS];   /* past fmi2ExitInitializationMode: outputs can be read */
 static fmi2CallbackFunctions CB[GSI_SLOTS];
 static int live;                     /* instances created and not freed */
-static char load_error[1024];
+static char preload_error[1024];     /* the embedded Python's runtime could not be loaded */
 
 static void append_log(gsi_slot *S, int status, const char *category, const char *text) {
     size_t lc = strlen(category) + 1, lt = strlen(text) + 1, used = S->log_len;
@@ -81,19 +94,29 @@ static void logger(void *env, const char *instance, fmi2Status status, const cha
 
 #define SYM(name, field, required)                                                            \
     do {                                                                                      \
-        *(void **)&F.field = dlsym(lib, "fmi2" name);                                         \
-        if (!F.field && required && !load_error[0])                                          \
-            snprintf(load_error, sizeof load_error, "%s: the binary does not export fmi2%s", label, name); \
+        *(void **)&b->f.field = dlsym(lib, "fmi2" name);                                      \
+        if (!b->f.field && required && !b->error[0])                                          \
+            snprintf(b->error, sizeof b->error, "%s: the binary does not export fmi2%s", label, name); \
     } while (0)
 
-static const char *label = "";
-
-static void load(const char *path) {
+/* The binary at `path` (loaded on first use; `label` names its FMU in messages): its index, or
+ * -1 when the host holds too many. Whether it loaded is in its `error`. */
+static int load(const char *path, const char *label) {
+    for (int k = 0; k < nbinaries; k++)
+        if (strcmp(binaries[k].path, path) == 0) return k;
+    if (nbinaries == GSI_BINARIES) return -1;
+    int k = nbinaries++;
+    Binary *b = &binaries[k];
+    snprintf(b->path, sizeof b->path, "%s", path);
+    if (preload_error[0]) {
+        snprintf(b->error, sizeof b->error, "%s", preload_error);
+        return k;
+    }
     void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!lib) {
-        snprintf(load_error, sizeof load_error, "%s: cannot load its linux64 binary: %s", label,
+        snprintf(b->error, sizeof b->error, "%s: cannot load its linux64 binary: %s", label,
                  dlerror());
-        return;
+        return k;
     }
     SYM("Instantiate", Instantiate, 1); SYM("FreeInstance", FreeInstance, 1);
     SYM("SetDebugLogging", SetDebugLogging, 1); SYM("SetupExperiment", SetupExperiment, 1);
@@ -110,42 +133,44 @@ static void load(const char *path) {
     SYM("GetFMUstate", GetFMUstate, 0); SYM("SetFMUstate", SetFMUstate, 0);
     SYM("FreeFMUstate", FreeFMUstate, 0); SYM("SerializedFMUstateSize", SerializedFMUstateSize, 0);
     SYM("SerializeFMUstate", SerializeFMUstate, 0); SYM("DeSerializeFMUstate", DeSerializeFMUstate, 0);
+    return k;
 }
 
 /* FMU states: the host's pointers travel as opaque numbers; a serialized state in str[] */
-static fmi2Status state_op(gsi_slot *S, fmi2Component c) {
+static fmi2Status state_op(gsi_slot *S, uint32_t i) {
+    fmi2Component c = C[i];
     void *p = (void *)(uintptr_t)S->state;
     size_t size = 0;
     fmi2Status r;
     const char *missing = NULL;
     switch (S->op) {
     case GSI_GET_STATE:
-        if (!F.GetFMUstate) { missing = "fmi2GetFMUstate"; break; }
-        r = F.GetFMUstate(c, &p);
+        if (!FMI(i).GetFMUstate) { missing = "fmi2GetFMUstate"; break; }
+        r = FMI(i).GetFMUstate(c, &p);
         S->state = (uint64_t)(uintptr_t)p;
         return r;
     case GSI_SET_STATE:
-        if (!F.SetFMUstate) { missing = "fmi2SetFMUstate"; break; }
-        return F.SetFMUstate(c, p);
+        if (!FMI(i).SetFMUstate) { missing = "fmi2SetFMUstate"; break; }
+        return FMI(i).SetFMUstate(c, p);
     case GSI_FREE_STATE:
-        if (!F.FreeFMUstate) { missing = "fmi2FreeFMUstate"; break; }
-        r = F.FreeFMUstate(c, &p);
+        if (!FMI(i).FreeFMUstate) { missing = "fmi2FreeFMUstate"; break; }
+        r = FMI(i).FreeFMUstate(c, &p);
         S->state = (uint64_t)(uintptr_t)p;
         return r;
     case GSI_STATE_SIZE:
-        if (!F.SerializedFMUstateSize) { missing = "fmi2SerializedFMUstateSize"; break; }
-        r = F.SerializedFMUstateSize(c, p, &size);
+        if (!FMI(i).SerializedFMUstateSize) { missing = "fmi2SerializedFMUstateSize"; break; }
+        r = FMI(i).SerializedFMUstateSize(c, p, &size);
         S->bytes = size;
         return r;
     case GSI_SERIALIZE:
-        if (!F.SerializeFMUstate) { missing = "fmi2SerializeFMUstate"; break; }
+        if (!FMI(i).SerializeFMUstate) { missing = "fmi2SerializeFMUstate"; break; }
         if (S->bytes > GSI_STR) return 3;          /* the shim checked: not reached */
-        return F.SerializeFMUstate(c, p, S->str, (size_t)S->bytes);
+        return FMI(i).SerializeFMUstate(c, p, S->str, (size_t)S->bytes);
     case GSI_DESERIALIZE:
-        if (!F.DeSerializeFMUstate) { missing = "fmi2DeSerializeFMUstate"; break; }
+        if (!FMI(i).DeSerializeFMUstate) { missing = "fmi2DeSerializeFMUstate"; break; }
         if (S->bytes > GSI_STR) return 3;
         p = NULL;
-        r = F.DeSerializeFMUstate(c, S->str, (size_t)S->bytes, &p);
+        r = FMI(i).DeSerializeFMUstate(c, S->str, (size_t)S->bytes, &p);
         S->state = (uint64_t)(uintptr_t)p;
         return r;
     }
@@ -159,8 +184,9 @@ static const char *strings[GSI_MAXN];
 
 /* fmi2SetString: the shim wrote S->n strings one after the other into S->str (it checked that
  * they fit) */
-static fmi2Status set_strings(gsi_slot *S, fmi2Component c) {
-    if (!F.SetString) {
+static fmi2Status set_strings(gsi_slot *S, uint32_t i) {
+    fmi2Component c = C[i];
+    if (!FMI(i).SetString) {
         append_log(S, 3, "isolation", "the binary does not export fmi2SetString");
         return 3;
     }
@@ -170,17 +196,18 @@ static fmi2Status set_strings(gsi_slot *S, fmi2Component c) {
         strings[k] = S->str + off;
         off += strnlen(S->str + off, GSI_STR - off) + 1;
     }
-    return F.SetString(c, S->vr, n, strings);
+    return FMI(i).SetString(c, S->vr, n, strings);
 }
 
 /* fmi2GetString: the values copied one after the other into S->str */
-static fmi2Status get_strings(gsi_slot *S, fmi2Component c) {
-    if (!F.GetString) {
+static fmi2Status get_strings(gsi_slot *S, uint32_t i) {
+    fmi2Component c = C[i];
+    if (!FMI(i).GetString) {
         append_log(S, 3, "isolation", "the binary does not export fmi2GetString");
         return 3;
     }
     size_t off = 0, n = S->n < GSI_MAXN ? S->n : GSI_MAXN;
-    fmi2Status r = F.GetString(c, S->vr, n, strings);
+    fmi2Status r = FMI(i).GetString(c, S->vr, n, strings);
     if (r > 1) return r;
     for (size_t k = 0; k < n; k++) {
         const char *v = strings[k] ? strings[k] : "";
@@ -214,12 +241,12 @@ static uint32_t refresh(uint32_t i) {
     uint32_t fresh = 0, mark = S->log_len;
     if (S->n_out == 0) return GSI_FRESH_VALUES;
     begin((int32_t)i, GSI_GET_REAL);
-    if (F.GetReal(C[i], S->out_vr, S->n_out, S->out_val) <= 1) fresh |= GSI_FRESH_VALUES;
-    if (fresh && S->want_derivs && S->n_der && F.GetRealOutputDerivatives) {
+    if (FMI(i).GetReal(C[i], S->out_vr, S->n_out, S->out_val) <= 1) fresh |= GSI_FRESH_VALUES;
+    if (fresh && S->want_derivs && S->n_der && FMI(i).GetRealOutputDerivatives) {
         static int32_t ones[GSI_MAXN];
         for (uint32_t k = 0; k < S->n_der; k++) ones[k] = 1;
         begin((int32_t)i, GSI_GET_OUTDER);
-        if (F.GetRealOutputDerivatives(C[i], S->out_vr, S->n_der, ones, S->out_der) <= 1)
+        if (FMI(i).GetRealOutputDerivatives(C[i], S->out_vr, S->n_der, ones, S->out_der) <= 1)
             fresh |= GSI_FRESH_DERIVS;
     }
     S->log_len = mark;
@@ -249,29 +276,29 @@ static fmi2Status serve_queue(uint32_t i) {
     }
     if (S->n_pset) {
         begin((int32_t)i, GSI_SET_REAL);
-        s = F.SetReal(C[i], S->pset_vr, S->n_pset, S->pset_val);
+        s = FMI(i).SetReal(C[i], S->pset_vr, S->n_pset, S->pset_val);
         if (s > 1) return queued_call_failed(S, s, "fmi2SetReal", S->n_pset, GSI_SET_REAL);
     }
     if (S->n_pint) {
         begin((int32_t)i, GSI_SET_INTEGER);
-        r = F.SetInteger(C[i], S->pint_vr, S->n_pint, S->pint_val);
+        r = FMI(i).SetInteger(C[i], S->pint_vr, S->n_pint, S->pint_val);
         if (r > 1) return queued_call_failed(S, r, "fmi2SetInteger", S->n_pint, GSI_SET_INTEGER_Q);
         if (r > s) s = r;
     }
     if (S->n_pbool) {
         begin((int32_t)i, GSI_SET_BOOLEAN);
-        r = F.SetBoolean(C[i], S->pbool_vr, S->n_pbool, S->pbool_val);
+        r = FMI(i).SetBoolean(C[i], S->pbool_vr, S->n_pbool, S->pbool_val);
         if (r > 1) return queued_call_failed(S, r, "fmi2SetBoolean", S->n_pbool, GSI_SET_BOOLEAN_Q);
         if (r > s) s = r;
     }
     if (S->n_pder) {
         S->queue_op = GSI_SET_DER;
-        if (!F.SetRealInputDerivatives) {
+        if (!FMI(i).SetRealInputDerivatives) {
             append_log(S, 3, "isolation", "the binary does not export fmi2SetRealInputDerivatives");
             return 3;
         }
         begin((int32_t)i, GSI_SET_DER);
-        r = F.SetRealInputDerivatives(C[i], S->pder_vr, S->n_pder, S->pder_order, S->pder_val);
+        r = FMI(i).SetRealInputDerivatives(C[i], S->pder_vr, S->n_pder, S->pder_order, S->pder_val);
         if (r > 1) {
             char text[128];
             snprintf(text, sizeof text, "fmi2SetRealInputDerivatives returned %s", status_name(r));
@@ -283,7 +310,7 @@ static fmi2Status serve_queue(uint32_t i) {
     if (S->step_pending) {
         S->queue_op = GSI_DO_STEP;
         begin((int32_t)i, GSI_DO_STEP);
-        r = F.DoStep(C[i], S->step_t, S->step_h, S->step_flag);
+        r = FMI(i).DoStep(C[i], S->step_t, S->step_h, S->step_flag);
         if (r > 1) return r;
         if (r > s) s = r;
     }
@@ -408,10 +435,10 @@ static fmi2Status run_loop(gsi_slot *S) {
                     v = dst;
                 }
                 begin((int32_t)i, GSI_SET_REAL);
-                r = F.SetReal(C[i], c->vr, (size_t)c->c.n, v);
+                r = FMI(i).SetReal(C[i], c->vr, (size_t)c->c.n, v);
             } else {
                 begin((int32_t)i, GSI_GET_REAL);
-                r = F.GetReal(C[i], c->vr, (size_t)c->c.n, L + c->c.base);
+                r = FMI(i).GetReal(C[i], c->vr, (size_t)c->c.n, L + c->c.base);
                 if (r <= 1 && c->c.check)
                     for (int j = 0; j < c->c.n; j++)
                         if (!isfinite(L[c->c.base + j])) {
@@ -457,16 +484,24 @@ static fmi2Status serve_op(uint32_t i) {
     S->fresh = 0;
     begin((int32_t)i, S->op);
     if (S->op == GSI_INSTANTIATE) {
-        if (load_error[0]) {
-            append_log(S, 3, "isolation", load_error);
+        /* name, GUID, resource location, then the instance's binary and its FMU's label */
+        const char *name = S->str, *guid = name + strlen(name) + 1, *res = guid + strlen(guid) + 1;
+        const char *binary = res + strlen(res) + 1, *label = binary + strlen(binary) + 1;
+        int k = load(binary, label);
+        if (k < 0) {
+            append_log(S, 3, "isolation", "the isolated process holds too many binaries");
             return 3;
         }
+        if (binaries[k].error[0]) {
+            append_log(S, 3, "isolation", binaries[k].error);
+            return 3;
+        }
+        FN[i] = &binaries[k].f;
         CB[i].logger = logger;
         CB[i].allocateMemory = calloc;
         CB[i].freeMemory = free;
         CB[i].componentEnvironment = (void *)(uintptr_t)i;
-        const char *name = S->str, *guid = name + strlen(name) + 1, *res = guid + strlen(guid) + 1;
-        C[i] = F.Instantiate(name, 1, guid, res, &CB[i], S->flag1, S->flag2);
+        C[i] = FMI(i).Instantiate(name, 1, guid, res, &CB[i], S->flag1, S->flag2);
         initialized[i] = 0;
         if (C[i]) live++;
         return C[i] ? 0 : 3;
@@ -478,7 +513,7 @@ static fmi2Status serve_op(uint32_t i) {
     switch (S->op) {
     case GSI_NOP: return 0;
     case GSI_FREE:
-        F.FreeInstance(C[i]);
+        FMI(i).FreeInstance(C[i]);
         C[i] = NULL;
         live--;
         return 0;
@@ -489,48 +524,48 @@ static fmi2Status serve_op(uint32_t i) {
             cats[k] = S->str + off;
             off += strlen(S->str + off) + 1;
         }
-        r = F.SetDebugLogging(C[i], S->flag1, n, n ? cats : NULL);
+        r = FMI(i).SetDebugLogging(C[i], S->flag1, n, n ? cats : NULL);
         break;
     }
-    case GSI_SETUP: r = F.SetupExperiment(C[i], S->flag1, S->x, S->t, S->flag2, S->h); break;
-    case GSI_ENTER_INIT: r = F.EnterInitializationMode(C[i]); break;
+    case GSI_SETUP: r = FMI(i).SetupExperiment(C[i], S->flag1, S->x, S->t, S->flag2, S->h); break;
+    case GSI_ENTER_INIT: r = FMI(i).EnterInitializationMode(C[i]); break;
     case GSI_EXIT_INIT:
-        r = F.ExitInitializationMode(C[i]);
+        r = FMI(i).ExitInitializationMode(C[i]);
         if (r <= 1) {
             initialized[i] = 1;
             S->fresh = refresh(i);
         }
         break;
-    case GSI_TERMINATE: r = F.Terminate(C[i]); initialized[i] = 0; break;
-    case GSI_RESET: r = F.Reset(C[i]); initialized[i] = 0; break;
+    case GSI_TERMINATE: r = FMI(i).Terminate(C[i]); initialized[i] = 0; break;
+    case GSI_RESET: r = FMI(i).Reset(C[i]); initialized[i] = 0; break;
     case GSI_GET_REAL:
-        r = F.GetReal(C[i], S->vr, S->n, S->rval);
+        r = FMI(i).GetReal(C[i], S->vr, S->n, S->rval);
         if (r <= 1 && S->flag1) S->fresh = refresh(i);
         break;
-    case GSI_GET_INTEGER: r = F.GetInteger(C[i], S->vr, S->n, S->ival); break;
-    case GSI_SET_INTEGER: r = F.SetInteger(C[i], S->vr, S->n, S->ival); break;
-    case GSI_GET_BOOLEAN: r = F.GetBoolean(C[i], S->vr, S->n, S->ival); break;
-    case GSI_SET_BOOLEAN: r = F.SetBoolean(C[i], S->vr, S->n, S->ival); break;
-    case GSI_GET_STRING: r = get_strings(S, C[i]); break;
-    case GSI_SET_STRING: r = set_strings(S, C[i]); break;
+    case GSI_GET_INTEGER: r = FMI(i).GetInteger(C[i], S->vr, S->n, S->ival); break;
+    case GSI_SET_INTEGER: r = FMI(i).SetInteger(C[i], S->vr, S->n, S->ival); break;
+    case GSI_GET_BOOLEAN: r = FMI(i).GetBoolean(C[i], S->vr, S->n, S->ival); break;
+    case GSI_SET_BOOLEAN: r = FMI(i).SetBoolean(C[i], S->vr, S->n, S->ival); break;
+    case GSI_GET_STRING: r = get_strings(S, i); break;
+    case GSI_SET_STRING: r = set_strings(S, i); break;
     case GSI_GET_STATE: case GSI_FREE_STATE: case GSI_STATE_SIZE: case GSI_SERIALIZE:
-        r = state_op(S, C[i]);
+        r = state_op(S, i);
         break;
     case GSI_SET_STATE: case GSI_DESERIALIZE:
-        r = state_op(S, C[i]);
+        r = state_op(S, i);
         if (r <= 1 && S->op == GSI_SET_STATE && initialized[i]) S->fresh = refresh(i);
         break;
     case GSI_GET_OUTDER:
-        if (!F.GetRealOutputDerivatives) {
+        if (!FMI(i).GetRealOutputDerivatives) {
             append_log(S, 3, "isolation", "the binary does not export fmi2GetRealOutputDerivatives");
             return 3;
         }
-        r = F.GetRealOutputDerivatives(C[i], S->vr, S->n, S->ival, S->rval);
+        r = FMI(i).GetRealOutputDerivatives(C[i], S->vr, S->n, S->ival, S->rval);
         break;
     case GSI_LOOP_DEFINE: r = define_loop(S); break;
     case GSI_LOOP_RUN: r = run_loop(S); break;
     case GSI_DO_STEP:
-        r = F.DoStep(C[i], S->t, S->h, S->flag1);
+        r = FMI(i).DoStep(C[i], S->t, S->h, S->flag1);
         if (r <= 1) S->fresh = refresh(i);
         break;
     default:
@@ -585,15 +620,13 @@ int main(int argc, char **argv) {
     }
     H = R;
     close(fd);
-    label = argv[3];
     /* an FMU that embeds Python (pythonfmu) expects the interpreter's symbols in the process:
      * the parent names its libpython, loaded global before the FMU's binary */
     const char *preload = getenv("GRIDSYNC_HOST_PRELOAD");
     if (preload && *preload && !dlopen(preload, RTLD_NOW | RTLD_GLOBAL))
-        snprintf(load_error, sizeof load_error, "%s: cannot load %s for its embedded Python: %s",
-                 label, preload, dlerror());
-    if (!load_error[0])
-        load(argv[2]);
+        snprintf(preload_error, sizeof preload_error, "%s: cannot load %s for its embedded Python: %s",
+                 argv[3], preload, dlerror());
+    load(argv[2], argv[3]);
     uint32_t seen = 0;
     gsi_spin spin;
     gsi_spin_init(&spin, H->spin_s);

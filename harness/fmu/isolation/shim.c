@@ -1,7 +1,8 @@
 /* The isolation shim: an FMI 2.0 co-simulation binary that runs the real FMU in host processes.
  *
- * The parent loads this library in place of the FMU's own binary. Instances of one FMU binary
- * share a host process (host.c) and its shared region (protocol.h), up to GSI_SLOTS of them;
+ * The parent loads this library in place of the FMU's own binary. Instances of one group (by
+ * default one FMU binary; the members of an algebraic loop, whatever their binaries) share a
+ * host process (host.c) and its shared region (protocol.h), up to GSI_SLOTS of them;
  * an instance configured `exclusive` (an FMU that can be instantiated only once per process, or
  * the user's choice) gets a host of its own. Before fmi2Instantiate, the loader calls
  * gsiso_configure with the host executable, the real binary and what to cache: the outputs, the
@@ -76,7 +77,7 @@ typedef struct {
 
 struct Host {
     Host *next;
-    char binary[4096], label[1024], group[128];
+    char label[1024], group[128];   /* the first instance's FMU; who may share the host */
     int exclusive;
     void *R;
     gsi_hdr *H;
@@ -239,6 +240,11 @@ static Inst *culprit(Host *h, Inst *fallback, int *op) {
     return fallback;
 }
 
+/* the FMU the failing call was made to (a host may serve instances of several binaries) */
+static const char *label_of(const Host *h, const Inst *who) {
+    return who ? who->cfg.label : h->label;
+}
+
 static void lost(Host *h, Inst *who) {
     if (h->live > 1)
         say(who, 4, "all %d instances served by that process are lost with it", h->live);
@@ -251,13 +257,13 @@ static void ended(Host *h, int st, Inst *fallback, int fallback_op) {
         h->state = SIGNALLED;
         h->detail = WTERMSIG(st);
         say(who, 4, "the process running %s (pid %d) was killed by signal %d (%s: %s) during %s "
-            "of %s", h->label, (int)h->pid, h->detail, signal_name(h->detail),
+            "of %s", label_of(h, who), (int)h->pid, h->detail, signal_name(h->detail),
             strsignal(h->detail), op_name(op), who ? who->name : "?");
     } else {
         h->state = EXITED;
         h->detail = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
         say(who, 4, "the process running %s (pid %d) exited with status %d during %s of %s",
-            h->label, (int)h->pid, h->detail, op_name(op), who ? who->name : "?");
+            label_of(h, who), (int)h->pid, h->detail, op_name(op), who ? who->name : "?");
     }
     lost(h, who);
     if (who) set_blame(who, op, 4);
@@ -354,11 +360,11 @@ static void collect(Host *h, Inst *req, int op) {
             h->detail = SIGKILL;
             if (late)
                 say(who, 4, "%s of %s did not return within the step_timeout of %g s; its process "
-                    "(pid %d) was killed (SIGKILL)", op_name(cop), h->label, h->timeout,
+                    "(pid %d) was killed (SIGKILL)", op_name(cop), label_of(h, who), h->timeout,
                     (int)h->pid);
             else
                 say(who, 4, "%s of %s had not returned when the run_timeout of %g s ran out; its "
-                    "process (pid %d) was killed (SIGKILL)", op_name(cop), h->label, run_timeout,
+                    "process (pid %d) was killed (SIGKILL)", op_name(cop), label_of(h, who), run_timeout,
                     (int)h->pid);
             lost(h, who);
             if (who) set_blame(who, cop, 4);
@@ -851,7 +857,6 @@ static void release(Inst *I) {
 static Host *spawn(Inst *I, Config *cf) {
     Host *h = calloc(1, sizeof(Host));
     if (!h) return NULL;
-    snprintf(h->binary, sizeof h->binary, "%s", cf->binary);
     snprintf(h->label, sizeof h->label, "%s", cf->label);
     snprintf(h->group, sizeof h->group, "%s", cf->group);
     h->exclusive = cf->exclusive;
@@ -913,8 +918,9 @@ static Host *spawn(Inst *I, Config *cf) {
     return h;
 }
 
-/* The host for an instance of `cf`: a live shared one of the same group (the same binary, by
- * content: each archive unpacks its own copy) with a free slot. */
+/* The host for an instance of `cf`: a live shared one of the same group (by default the same
+ * binary, by content: each archive unpacks its own copy; the members of an algebraic loop
+ * share one whatever their binaries) with a free slot. */
 static Host *shared_host(const Config *cf) {
     if (cf->exclusive) return NULL;
     for (Host *h = hosts; h; h = h->next)
@@ -956,8 +962,8 @@ static fmi2Component instantiate(const char *name, int type, const char *guid, c
         return NULL;
     }
     size_t ln = strlen(name ? name : "") + 1, lg = strlen(guid ? guid : "") + 1,
-           lr = strlen(res ? res : "") + 1;
-    if (ln + lg + lr > GSI_STR) {
+           lr = strlen(res ? res : "") + 1, lb = strlen(cf->binary) + 1, ll = strlen(cf->label) + 1;
+    if (ln + lg + lr + lb + ll > GSI_STR) {
         say(I, 3, "%s: instance name, GUID and resource location are too long", cf->label);
         release(I);
         return NULL;
@@ -982,6 +988,9 @@ static fmi2Component instantiate(const char *name, int type, const char *guid, c
     memcpy(S->str, name ? name : "", ln);
     memcpy(S->str + ln, guid ? guid : "", lg);
     memcpy(S->str + ln + lg, res ? res : "", lr);
+    /* the host may serve instances of several binaries: each names its own */
+    memcpy(S->str + ln + lg + lr, cf->binary, lb);
+    memcpy(S->str + ln + lg + lr + lb, cf->label, ll);
     S->flag1 = visible;
     S->flag2 = loggingOn;
     if (flush(I, GSI_INSTANTIATE) > 1) {

@@ -10,7 +10,8 @@ finiteness check. The host performs the same calls with the same floating-point 
 the same order as executor.c's run_segments, so values, iteration counts and residuals are
 bit-identical; a failure is reported as the master's own iteration would report it
 (`HostLoop.error`). Loops with in-process members or members in several hosts keep the
-executor's iteration.
+executor's iteration; `harness.master.hosting` places a loop's isolated members in one host
+whatever their binaries (a controller and its plant), so that such a loop is iterated here.
 """
 from __future__ import annotations
 
