@@ -236,7 +236,7 @@ def grid_maps(df, definition: dict, folder: Path, critical=None) -> list[Path]:
                     existence_steps(ax, definition["scenario"], x, y, xs, ys, fixed)
                 if boundary is not None:
                     gx, gy, m = boundary
-                    if np.nanmin(m) < 0 < np.nanmax(m):
+                    if np.isfinite(m).any() and np.nanmin(m) < 0 < np.nanmax(m):
                         ax.contour(gx, gy, m, levels=[0.0], colors="k", linewidths=2)
                 ax.set_title(title)
                 ax.set_xlabel(x)

@@ -14,6 +14,7 @@ Which converters get their own figure: `"all"`, `"none"`, or `"worst"` (default)
 """
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Sequence
 
@@ -150,7 +151,10 @@ def plant_overview_figure(df: pd.DataFrame, converters: Sequence[str], out: Path
             y = _stack(df, converters, var)
             if y is None:
                 continue
-            lo, mid, hi = np.nanmin(y, axis=1), np.nanmedian(y, axis=1), np.nanmax(y, axis=1)
+            with warnings.catch_warnings():
+                # a row where every converter is NaN (a diverged run) is a gap in the band
+                warnings.simplefilter("ignore", RuntimeWarning)
+                lo, mid, hi = np.nanmin(y, axis=1), np.nanmedian(y, axis=1), np.nanmax(y, axis=1)
             ax.fill_between(t, lo, hi, color="0.75", lw=0, label=f"min-max of {y.shape[1]}")
             ax.plot(t, mid, color="0.25", lw=1.0, label="median")
             for name in highlight:

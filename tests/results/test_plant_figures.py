@@ -97,3 +97,17 @@ def test_overview_carries_the_plant_notes_under_its_title(plant_frame, tmp_path)
     assert captured["title"].splitlines() == ["plant", *notes]
     image = matplotlib.image.imread(tmp_path / "overview.png")
     assert image.shape[:2] == (round(9.5 * 110), round(9 * 110))
+
+
+def test_a_diverged_run_draws_without_warnings(plant_frame, tmp_path):
+    # every converter NaN from t = 0.8 s on (a run that diverged there, its rows kept): the
+    # envelope has a gap there, and no "All-NaN slice" warning reaches the user
+    df = plant_frame.copy()
+    late = df["time"] >= 0.8
+    for col in df.columns:
+        if col.startswith("T"):
+            df.loc[late, col] = np.nan
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        out = fig.plant_overview_figure(df, names(), tmp_path / "o.png", "p", (0.2, 0.7))
+    assert out.exists()
