@@ -17,7 +17,7 @@
 - "crane-like loop": the same loop between two different binaries, as the crane demo's
   controller and crane are, the second integrating with 1000 substeps per step, so that the
   pair costs per step in-process about what the OSP crane demo does (KnuckleBoomCrane and
-  CraneController, 10000 steps of 0.1 ms: 12-27 us per step in-process on the 2-core machine
+  CraneController, 10000 steps of 0.1 ms: 9-27 us per step in-process on the 2-core machine
   this was written on). The loop's members share one host whatever their binaries
   (harness/master/hosting.py), which iterates the loop. Target (issue 26): within 3x of
   in-process.
