@@ -59,6 +59,13 @@ from harness.master.native.binding import (DONE, EVENT, FMU_ERROR, FULL, LIMIT, 
 ROWS = 500
 WALL_LIMIT = 0.05
 
+#: the pool's own timing, per level index of its lists (`GRIDSYNC_POOL_TRACE=1` in the
+#: environment when the pool starts; executor.c's TR_* fields): `pool_stats()["trace"]`
+TRACE_LEVELS = 16
+TRACE_FIELDS = ("pooled", "setup", "own", "spin", "sleep", "sleeps", "caller_chains", "wake",
+                "work", "worker_chains", "worker_slept", "lag", "serial", "serials", "idle",
+                 "idle_long")
+
 __all__ = ["DONE", "EVENT", "FULL", "LIMIT", "NativeLoop", "NativeUnavailable", "Program", "ROWS",
            "WALL_LIMIT", "nonfinite_error"]
 
@@ -119,6 +126,9 @@ class NativeLoop:
         self._last_share = out[1] / out[0] if out[0] else 0.0
         self._last_stats = {"points": out[0], "pooled": out[1], "calibrated": out[2],
                             "spin_s": out[3] * 1e-9}
+        trace = np.zeros((TRACE_LEVELS, len(TRACE_FIELDS)))
+        if self.lib.gs_pool_trace(self.program.pool, trace.ctypes.data):
+            self._last_stats["trace"] = {f: trace[:, j].copy() for j, f in enumerate(TRACE_FIELDS)}
 
     def close(self) -> None:
         """Stop the pool's threads (the loop must not be run after this)."""

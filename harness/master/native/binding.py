@@ -133,6 +133,8 @@ def library():
     lib.gs_pool_create.argtypes = [c_int, c_double, c_double, c_int]
     lib.gs_pool_stats.restype = None
     lib.gs_pool_stats.argtypes = [c_void_p, c_void_p]
+    lib.gs_pool_trace.restype = c_int
+    lib.gs_pool_trace.argtypes = [c_void_p, c_void_p]
     lib.gs_pool_destroy.restype = None
     lib.gs_pool_destroy.argtypes = [c_void_p]
     _lib = lib

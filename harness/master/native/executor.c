@@ -258,6 +258,27 @@ typedef struct {
     int code, pos, status, id, slot, phase;    /* pos: the failing call's rank; phase 0: a step */
 } gs_err;
 
+/* The pool's own timing (GRIDSYNC_POOL_TRACE in the environment when the pool is created; off:
+ * one predictable branch per level): per level index of the lists run, summed over the run. */
+#define TR_LEVELS 16
+enum { TR_POOLED,       /* times the level ran on the pool */
+       TR_SETUP,        /* caller: publishing the job (claims, futex wake when a worker sleeps) */
+       TR_OWN,          /* caller: its pinned chains and its claims */
+       TR_SPIN,         /* caller: waiting for the others, spinning */
+       TR_SLEEP,        /* caller: waiting for the others, asleep (and its count) */
+       TR_NSLEEP,
+       TR_CALLER_CHAINS,
+       TR_WAKE,         /* worker: from the job's publication to its first claim */
+       TR_WORK,         /* worker: claiming and running */
+       TR_WORKER_CHAINS,
+       TR_WORKER_SLEPT, /* worker: jobs it was asleep for */
+       TR_LAG,          /* caller's wait that was the worker finishing after the caller */
+       TR_SERIAL,       /* the level run on the caller alone (its count: TR_NSERIAL) */
+       TR_NSERIAL,
+       TR_IDLE,         /* worker: from its last claims to this job's publication (> 0 only) */
+       TR_IDLE_LONG,    /* ... the jobs it had waited more than 50 us for */
+       TR_FIELDS };
+
 /* The job is one level: the caller runs its pinned calls, then every thread (the caller too)
  * claims the calls of its own share a few at a time (the partition keeps an instance on the
  * same thread from point to point: its state stays in that core's cache), in partition's
@@ -297,6 +318,10 @@ typedef struct gs_pool {
     int64_t period;             /* points from one calibration to the next */
     int64_t calibrated;         /* points timed call by call, in all (cost_total's) */
     int skip, measuring;        /* measurements still to skip; this period measured */
+    int trace, pad4;            /* GRIDSYNC_POOL_TRACE set: the figures below are kept */
+    double bumped;              /* trace: when the caller published the job */
+    double worker_end;          /* trace: when a worker last finished its claims */
+    double tr[TR_LEVELS][TR_FIELDS];   /* trace: per level of a list, summed (gs_pool_trace) */
 } gs_pool;
 
 #define CLAIM_MAX 0xFFFF        /* calls per level a pool can take (more: the level runs in order) */
@@ -321,17 +346,23 @@ static inline void cpu_relax(void)
 #endif
 }
 
-/* Spin until *word != value or spin_s seconds passed; returns whether it changed. */
+/* Spin until *word != value or spin_s seconds passed; returns whether it changed. A gap of
+ * more than PREEMPTED between two looks at the clock was this thread not running (the machine's
+ * other load took the core): it does not count, so a preempted thread spins on when it runs
+ * again instead of going to sleep and costing the caller a futex wake-up. */
+#define PREEMPTED 20e-6
 static int spin_while(uint32_t *word, uint32_t value, double spin_s)
 {
-    double until = 0.0;
+    double until = 0.0, last = 0.0;
     for (int n = 1;; n++) {
         if (LOAD(word) != value) return 1;
         cpu_relax();
         if ((n & 63) == 0) {
             double now = wall_now();
             if (until == 0.0) until = now + spin_s;
+            else if (now - last > PREEMPTED) until += now - last;
             else if (now > until) return 0;
+            last = now;
         }
     }
 }
@@ -382,7 +413,7 @@ static void record_error(gs_pool *P, const gs_err *e)
  * middle, and the owner keeps the instances it ran at the last point, in its core's cache),
  * `chunk` chains per claim (one atomic per ~1 us of calls, not one per converter's 50 ns
  * derivative set). The chains run are counted once per job, not one atomic add per chain. */
-static void claim_calls(gs_pool *P, int i)
+static uint32_t claim_calls(gs_pool *P, int i)
 {
     uint32_t ran = 0, job = 0, total = 0;
     for (int d = 0; d < P->nthreads; d++) {
@@ -425,6 +456,7 @@ static void claim_calls(gs_pool *P, int i)
     }
     /* the job cannot end (nor a next one start) before this add: claimed chains all belong to it */
     if (ran && ADD(&P->done, ran) == total && LOAD(&P->waiting)) futex_wake(&P->done, 1);
+    return ran;
 }
 
 static double spin_of(gs_pool *P)
@@ -439,8 +471,11 @@ static void *worker(void *arg)
     gs_pool *P = ((struct gs_worker *)arg)->pool;
     int i = ((struct gs_worker *)arg)->index;
     uint32_t seen = 0;
+    double ended = 0.0;                 /* trace: when its last claims ended */
     for (;;) {
+        int slept = 0;
         if (!spin_while(&P->gen, seen, spin_of(P))) {
+            slept = 1;
             for (;;) {
                 ADD(&P->sleepers, 1);
                 if (LOAD(&P->gen) == seen) futex_wait(&P->gen, seen);
@@ -450,7 +485,26 @@ static void *worker(void *arg)
         }
         seen = LOAD(&P->gen);
         if (LOAD(&P->quit)) return NULL;
-        claim_calls(P, i);
+        if (!P->trace) {
+            claim_calls(P, i);
+            continue;
+        }
+        double t0 = wall_now(), bumped;
+        __atomic_load(&P->bumped, &bumped, __ATOMIC_ACQUIRE);
+        int level = P->level;
+        uint32_t ran = claim_calls(P, i);
+        double t1 = wall_now();
+        if (ran && level < TR_LEVELS) {        /* only a worker that took part writes these */
+            double *tr = P->tr[level];
+            tr[TR_WAKE] += t0 - bumped, tr[TR_WORK] += t1 - t0;
+            tr[TR_WORKER_CHAINS] += ran, tr[TR_WORKER_SLEPT] += slept;
+            if (ended > 0.0 && bumped > ended) {
+                tr[TR_IDLE] += bumped - ended;
+                tr[TR_IDLE_LONG] += bumped - ended > 50e-6;
+            }
+            ended = t1;
+            __atomic_store(&P->worker_end, &t1, __ATOMIC_RELEASE);
+        }
     }
 }
 
@@ -472,8 +526,18 @@ static int run_level_pooled(const gs_program *p, const gs_plist *pl, int l, doub
     for (int j = 0; j < T; j++)
         STORE(&P->claim[j][0], ((uint64_t)P->jobs << 32) |
                                ((uint64_t)(off[2 + j] - off[1 + j]) << 16));
+    double t0 = 0.0, t1 = 0.0, t2 = 0.0, t3 = 0.0;
+    int slept = 0;
+    if (P->trace) {
+        t0 = wall_now();
+        double zero = 0.0;
+        __atomic_store(&P->worker_end, &zero, __ATOMIC_RELAXED);
+        __atomic_store(&P->bumped, &t0, __ATOMIC_RELEASE);
+    }
     ADD(&P->gen, 1);
     if (LOAD(&P->sleepers)) futex_wake(&P->gen, GS_MAX_THREADS);
+    if (P->trace) t1 = wall_now();
+    uint32_t mine = 0;
     for (int k = off[0]; k < off[1]; k++) {           /* the pinned chains, here */
         gs_err e;
         e.code = 0;
@@ -481,15 +545,27 @@ static int run_level_pooled(const gs_program *p, const gs_plist *pl, int l, doub
                      s->profile ? &P->fmu_s[0][0] : NULL, &e))
             record_error(P, &e);
     }
-    claim_calls(P, 0);
+    mine += claim_calls(P, 0);
+    if (P->trace) t2 = t3 = wall_now();
     for (;;) {
         uint32_t v = LOAD(&P->done);
         if (v == n) break;
         if (spin_while(&P->done, v, P->spin_s)) continue;
+        if (P->trace) t3 = wall_now();
+        slept = 1;
         STORE(&P->waiting, 1);
         while ((v = LOAD(&P->done)) != n) futex_wait(&P->done, v);
         STORE(&P->waiting, 0);
         break;
+    }
+    if (P->trace && l < TR_LEVELS) {
+        double t4 = wall_now(), *tr = P->tr[l], wend;
+        if (!slept) t3 = t4;
+        __atomic_load(&P->worker_end, &wend, __ATOMIC_ACQUIRE);
+        tr[TR_POOLED] += 1, tr[TR_SETUP] += t1 - t0, tr[TR_OWN] += t2 - t1;
+        tr[TR_SPIN] += t3 - t2, tr[TR_SLEEP] += t4 - t3, tr[TR_NSLEEP] += slept;
+        tr[TR_CALLER_CHAINS] += (double)(off[1] - off[0]) + mine;
+        if (wend > t2) tr[TR_LAG] += wend - t2;
     }
     if (s->profile)
         for (int i = 0; i < P->nthreads; i++) s->fmu_seconds += P->fmu_s[i][0], P->fmu_s[i][0] = 0.0;
@@ -519,6 +595,8 @@ static int run_plist(const gs_program *p, int index, double t, double h, gs_stat
         }
         gs_err first;
         first.code = 0;
+        int traced = P->trace && P->pooled && !P->calibrating && l < TR_LEVELS;
+        double ts = traced ? wall_now() : 0.0;
         for (int pos = a; pos < b; pos += pl->chain[pos]) {
             gs_err e;
             double t0 = P->calibrating > 0 ? wall_now() : 0.0;
@@ -529,6 +607,10 @@ static int run_plist(const gs_program *p, int index, double t, double h, gs_stat
                 if (d < pl->cost[pos]) pl->cost[pos] = d;
             }
             if (r && (!first.code || e.pos < first.pos)) first = e;
+        }
+        if (traced) {
+            P->tr[l][TR_SERIAL] += wall_now() - ts;
+            P->tr[l][TR_NSERIAL] += 1;
         }
         if (first.code) {
             s->err_status = first.status, s->err_id = first.id, s->err_slot = first.slot;
@@ -765,6 +847,14 @@ EXPORT void gs_pool_stats(const gs_pool *P, int64_t *out)
     out[3] = (int64_t)(P->spin_s * 1e9);
 }
 
+/* The trace (TR_LEVELS x TR_FIELDS doubles; zeros when not traced), and whether it is on. */
+EXPORT int gs_pool_trace(const gs_pool *P, double *out)
+{
+    for (int l = 0; l < TR_LEVELS; l++)
+        for (int f = 0; f < TR_FIELDS; f++) out[l * TR_FIELDS + f] = P->tr[l][f];
+    return P->trace;
+}
+
 EXPORT void gs_pool_destroy(gs_pool *P)
 {
     if (P == NULL) return;
@@ -786,6 +876,8 @@ EXPORT gs_pool *gs_pool_create(int nthreads, double spin_s, double dispatch_s, i
     P->spin_s = P->spin_least = spin_s;
     P->dispatch_s = dispatch_s;
     P->adaptive = adaptive;
+    const char *trace = getenv("GRIDSYNC_POOL_TRACE");
+    P->trace = trace != NULL && *trace != '\0' && *trace != '0';
     P->phase = PH_CALIBRATE, P->calibrating = 1, P->left = CALIBRATE_POINTS;
     P->period = CALIBRATE_EVERY / 2;   /* doubled at the first decision when the pool loses */
     P->started = 1;
