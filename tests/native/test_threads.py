@@ -175,6 +175,24 @@ def test_a_plant_point_runs_as_few_chained_levels(eager_pool):
     assert binding.SPIN_S <= stats["spin_s"] <= 200e-6
 
 
+def test_a_pooled_point_joins_its_last_level_to_the_next_points_first(eager_pool):
+    """The converters' derivative sets (the point's last level) and the next point's steps and
+    output reads (its first) run as one level: each converter's chain is set, step, get, and
+    the pool synchronizes twice a point (the row due every other point at this plant's
+    recording interval closes the last level on its own first)."""
+    two = run(plant(0.12), 2)[2]
+    program = two._native.program
+    wrap = program.plist_arrays[program._lists["wrap"]]
+    assert len(wrap["level0"]) == 2 and int(wrap["spread"][0]) == 1
+    heads = wrap["chain"][wrap["chain"] > 0]
+    assert (heads == 3).sum() == 12                      # the converters: set, step, get
+    assert heads.sum() == len(wrap["order"])
+    stats = two._native.pool_stats()
+    step, interval = two.system.options.step, two.system.options.output_interval
+    due = round(interval / step)                         # points per row: 2
+    assert stats["wrapped"] >= (stats["pooled"] - 8) * (due - 1) / due - 16
+
+
 
 
 def test_the_partition_gives_each_thread_a_contiguous_run_of_the_small_chains(eager_pool):
@@ -369,3 +387,31 @@ def test_a_failure_reads_the_same_on_any_number_of_threads(fmu, eager_pool, tmp_
     assert texts[1] == texts[0] and texts[2] == texts[0]
     assert files[1] == files[0] and files[2] == files[0]
     assert len(files[0].splitlines()) == 51              # the header and t = 0 to 0.49 s
+
+
+def test_a_failing_step_in_a_wrapped_level_reads_the_same(fmu, eager_pool, tmp_path):
+    """As above with a row every 0.05 s: the failing step (0.49 s to 0.5 s) runs in the level
+    that joins the point 0.49 s's last calls to the next point's steps, and the error and the
+    rows are still those of one thread."""
+    from harness.fmu import FmuCallError
+    from harness.results.writer import CsvRecorder
+
+    comps = tuple(Component(name, fmu("Fails")) for name in ("bad1", "bad2", "bad3"))
+    comps += (Component("src", fmu("Gain"), {"a": 0.0, "w": 1.5}),)
+    system = System(comps, tuple(Connection("src.y", f"{b.name}.u") for b in comps[:3]),
+                    options=Options(stop=1.0, step=0.01, initialization="none",
+                                    outputs=("bad1.y",), output_interval=0.05))
+    texts, files, wrapped = [], [], []
+    for threads in (1, 2, 3):
+        folder = tmp_path / f"t{threads}"
+        master = Master(with_options(system, threads=threads))
+        with pytest.raises(FmuCallError) as err:
+            master.run(CsvRecorder(folder, parquet=False))
+        texts.append(str(err.value))
+        files.append((folder / "results.csv").read_text())
+        wrapped.append(master._native.pool_stats())
+    assert texts[0].startswith("bad1: fmi2DoStep returned fmi2Error in the step from t = 0.49 s")
+    assert texts[1] == texts[0] and texts[2] == texts[0]
+    assert files[1] == files[0] and files[2] == files[0]
+    assert len(files[0].splitlines()) == 11              # the header and t = 0 to 0.45 s
+    assert wrapped[0] is None and wrapped[1]["wrapped"] > 0 and wrapped[2]["wrapped"] > 0

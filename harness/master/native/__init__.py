@@ -112,7 +112,9 @@ class NativeLoop:
 
     def pool_stats(self) -> dict | None:
         """The pool's figures so far (None: no pool): `points`, `pooled` points, `calibrated`
-        points (those timed call by call: `Program.plist_arrays`' cost_total), `spin_s`."""
+        points (those timed call by call: `Program.plist_arrays`' cost_total), `spin_s`,
+        `wrapped` points (whose first level ran with the last point's last level as one
+        synchronization), and `trace` (per level: `TRACE_FIELDS`) when the pool is traced."""
         if self.program.pool is None:
             return None
         if self._close_pool is not None and self._close_pool.alive:
@@ -121,11 +123,11 @@ class NativeLoop:
 
     def _stats(self) -> None:
         import ctypes
-        out = (ctypes.c_int64 * 4)()
+        out = (ctypes.c_int64 * 5)()
         self.lib.gs_pool_stats(self.program.pool, out)
         self._last_share = out[1] / out[0] if out[0] else 0.0
         self._last_stats = {"points": out[0], "pooled": out[1], "calibrated": out[2],
-                            "spin_s": out[3] * 1e-9}
+                            "spin_s": out[3] * 1e-9, "wrapped": out[4]}
         trace = np.zeros((TRACE_LEVELS, len(TRACE_FIELDS)))
         if self.lib.gs_pool_trace(self.program.pool, trace.ctypes.data):
             self._last_stats["trace"] = {f: trace[:, j].copy() for j, f in enumerate(TRACE_FIELDS)}

@@ -76,7 +76,8 @@ class ProgramStruct(Structure):
                 ("pool", c_void_p), ("plists", c_void_p), ("nplists", c_int),
                 ("steppers_pl", c_int), ("seg_pl", c_void_p), ("dseg_pl", c_void_p),
                 ("jsets_pl", c_int), ("jgets_pl", c_int), ("jdsets_pl", c_int),
-                ("jdgets_pl", c_int), ("point_pl", c_int), ("pad3", c_int)]
+                ("jdgets_pl", c_int), ("point_pl", c_int), ("wrap_pl", c_int),
+                ("wrap_split", c_int), ("pad3", c_int), ("wrap_from", c_void_p)]
 
 
 class PList(Structure):
@@ -181,7 +182,8 @@ class Program:
         self.plist_arrays: list[dict[str, np.ndarray]] = []   # each list's arrays, as C sees them
         self._seg_pl = self._dseg_pl = None
         self._lists = {"jsets": -1, "jgets": -1, "jdsets": -1, "jdgets": -1, "steppers": -1,
-                       "point": -1}
+                       "point": -1, "wrap": -1}
+        self._wrap_split, self._wrap_from = 0, None
 
     def _meta_id(self, inst, fname: str, timed: bool = True) -> int:
         self.meta.append((inst, fname, timed))
@@ -343,11 +345,55 @@ class Program:
             for sg in passes:
                 tasks += segment_tasks(sg)
             self._lists["point"] = self._plist(tasks)
+            self._wrap()
         return True
 
-    def _plist(self, tasks: list[int]) -> int:
+    def _wrap(self) -> None:
+        """The point list's last level and its first as one list (`wrap`), when they make one
+        level: the calls on an instance in the last level (a converter's derivative sets) and
+        in the first (its step and its first reads) are then one chain, and a pooled point
+        synchronizes the pool once less (executor.c's `wrapping`). Its calls of the earlier
+        point rank before the later point's (a failure is reported at the earlier point)."""
+        point = self._lists["point"]
+        if point < 0:
+            return
+        arrays = self.plist_arrays[point]
+        level0, order = arrays["level0"], arrays["order"]
+        if len(level0) < 3:
+            return
+        last = [int(t) for t in order[level0[-2]:level0[-1]]]
+        first = [int(t) for t in order[level0[0]:level0[1]]]
+        index = self._plist(last + first, split=len(last))
+        if index < 0:
+            return
+        wrap = self.plist_arrays[index]
+        if len(wrap["level0"]) != 2:          # not one level: no gain, the list is not used
+            self.plist_arrays.pop()
+            self._plists.pop()
+            return
+
+        def heads(a, b):
+            return {self._handle(int(order[p])): p for p in range(a, b) if arrays["chain"][p]}
+        in_last, in_first = heads(level0[-2], level0[-1]), heads(level0[0], level0[1])
+        wrap_from = np.full(2 * len(wrap["order"]), -1, dtype=np.int32)
+        for pos, task in enumerate(wrap["order"]):
+            if wrap["chain"][pos]:
+                handle = self._handle(int(task))
+                wrap_from[2 * pos] = in_last.get(handle, -1)
+                wrap_from[2 * pos + 1] = in_first.get(handle, -1)
+        self._keep.append(wrap_from)
+        self._lists["wrap"], self._wrap_split, self._wrap_from = index, len(last), wrap_from
+
+    def _handle(self, task: int) -> int:
+        """The instance a task calls (its handle)."""
+        if task < 0:
+            return self.steppers[-1 - task].handle
+        return self.access[self.actions[task].id][0]
+
+    def _plist(self, tasks: list[int], split: int | None = None) -> int:
         """The list of these tasks (action indices, stepper i as -1 - i) in fused levels
-        (`fuse`); -1 when no level has two chains (nothing to run side by side)."""
+        (`fuse`); -1 when no level has two chains (nothing to run side by side). `split`: the
+        tasks from there on rank after those before it (failures are reported in rank order)."""
         ids, accesses, queued = [], [], []
         for task in tasks:
             if task < 0:
@@ -365,8 +411,9 @@ class Program:
         if not groups or max(len(g) for g in groups) < 2:
             return -1
         # a call's rank: its place in level order, the order failures are reported in
+        later = (lambda k: 0) if split is None else (lambda k: int(k >= split))
         unfused = {k: r for r, k in enumerate(sorted(range(len(tasks)),
-                                                     key=lambda k: (level[k], k)))}
+                                                     key=lambda k: (later(k), level[k], k)))}
         order, chain, rank, level0 = [], [], [], [0]
         for group in groups:
             for calls in group:
@@ -417,10 +464,12 @@ class Program:
             row_offset=None if self.row_affine is None else self.row_affine[1].ctypes.data,
             values=self.values.ctypes.data, times=self.times.ctypes.data,
             rows=self.rows.ctypes.data, row_cap=self.row_capacity)
-        p.point_pl = -1
+        p.point_pl = p.wrap_pl = -1
         if self.pool is not None:
             lists = self._lists
-            p.point_pl = lists["point"]
+            p.point_pl, p.wrap_pl, p.wrap_split = lists["point"], lists["wrap"], self._wrap_split
+            if self._wrap_from is not None:
+                p.wrap_from = self._wrap_from.ctypes.data
             p.pool, p.plists, p.nplists = self.pool, array(PList, self._plists), len(self._plists)
             p.seg_pl, p.dseg_pl = self._seg_pl.ctypes.data, self._dseg_pl.ctypes.data
             p.steppers_pl, p.jsets_pl, p.jgets_pl = (lists["steppers"], lists["jsets"],

@@ -103,7 +103,13 @@ typedef struct {
     int jsets_pl, jgets_pl, jdsets_pl, jdgets_pl;
     int point_pl;               /* a point's steppers, value and derivative passes as one list
                                  * (-1: none; used at points without an event) */
+    int wrap_pl;                /* the point list's last level and its first as one level
+                                 * (-1: none), run between two points on the pool: */
+    int wrap_split;             /* its calls of rank < wrap_split are the earlier point's */
     int pad3;
+    const int *wrap_from;       /* per wrap list position (chain heads): the point list's
+                                 * heads of the same instance, in its last and first level
+                                 * (-1: none), whose costs make the chain's */
 } gs_program;
 
 /* One list of calls (actions and steppers) in levels: the chains of a level are independent.
@@ -314,11 +320,13 @@ typedef struct gs_pool {
     double last_tick, measured[2];   /* wall of the points measured in order / on the pool */
     int64_t samples[2];
     int64_t points_pooled, points_all;
+    int64_t points_wrapped;     /* points whose first level ran with the last one's (wrap) */
     int any_spread;             /* the partition sends at least one level to the pool */
     int64_t period;             /* points from one calibration to the next */
     int64_t calibrated;         /* points timed call by call, in all (cost_total's) */
     int skip, measuring;        /* measurements still to skip; this period measured */
-    int trace, pad4;            /* GRIDSYNC_POOL_TRACE set: the figures below are kept */
+    int trace, tlevel;          /* GRIDSYNC_POOL_TRACE set: the figures below are kept (the
+                                 * job's at tr[tlevel]) */
     double bumped;              /* trace: when the caller published the job */
     double worker_end;          /* trace: when a worker last finished its claims */
     double tr[TR_LEVELS][TR_FIELDS];   /* trace: per level of a list, summed (gs_pool_trace) */
@@ -491,7 +499,7 @@ static void *worker(void *arg)
         }
         double t0 = wall_now(), bumped;
         __atomic_load(&P->bumped, &bumped, __ATOMIC_ACQUIRE);
-        int level = P->level;
+        int level = P->tlevel;
         uint32_t ran = claim_calls(P, i);
         double t1 = wall_now();
         if (ran && level < TR_LEVELS) {        /* only a worker that took part writes these */
@@ -510,14 +518,14 @@ static void *worker(void *arg)
 
 /* Level l of pl on the pool (this thread among it); the failure reported is the one of the
  * lowest rank, as when the level runs unfused in order. */
-static int run_level_pooled(const gs_program *p, const gs_plist *pl, int l, double t, double h,
-                            gs_state *s, int *phase)
+static int run_level_pooled(const gs_program *p, const gs_plist *pl, int l, int tl, double t,
+                            double h, gs_state *s, int *phase, int *rank)
 {
     gs_pool *P = p->pool;
     int T = P->nthreads;
     const int *off = pl->part0 + (size_t)l * (size_t)(T + 3);
     uint32_t n = (uint32_t)(off[T + 1] - off[1]);
-    P->p = p, P->pl = pl, P->level = l, P->t = t, P->h = h, P->total = n;
+    P->p = p, P->pl = pl, P->level = l, P->tlevel = tl, P->t = t, P->h = h, P->total = n;
     P->chunk = off[T + 2] > 0 ? (uint32_t)off[T + 2] : 1;
     P->check_finite = s->check_finite, P->profile = s->profile;
     P->err.code = 0;
@@ -558,8 +566,8 @@ static int run_level_pooled(const gs_program *p, const gs_plist *pl, int l, doub
         STORE(&P->waiting, 0);
         break;
     }
-    if (P->trace && l < TR_LEVELS) {
-        double t4 = wall_now(), *tr = P->tr[l], wend;
+    if (P->trace && tl < TR_LEVELS) {
+        double t4 = wall_now(), *tr = P->tr[tl], wend;
         if (!slept) t3 = t4;
         __atomic_load(&P->worker_end, &wend, __ATOMIC_ACQUIRE);
         tr[TR_POOLED] += 1, tr[TR_SETUP] += t1 - t0, tr[TR_OWN] += t2 - t1;
@@ -574,28 +582,31 @@ static int run_level_pooled(const gs_program *p, const gs_plist *pl, int l, doub
     s->err_id = P->err.id;
     s->err_slot = P->err.slot;
     if (phase != NULL) *phase = P->err.phase;
+    if (rank != NULL) *rank = P->err.pos;
     return P->err.code;
 }
 
-/* The list's levels in order, each on the pool or here chain by chain; a failure ends the
- * level's chain, the level's other chains still run and the lowest rank is reported (as from
- * the pool). `phase` (NULL: not asked) gets the failure's phase (0: a step, 1: after). */
-static int run_plist(const gs_program *p, int index, double t, double h, gs_state *s,
-                     int *phase)
+/* Levels from .. to - 1 of the list in order, each on the pool or here chain by chain; a
+ * failure ends the level's chain, the level's other chains still run and the lowest rank is
+ * reported (as from the pool). `phase` (NULL: not asked) gets the failure's phase (0: a step,
+ * 1: after), `rank` (NULL: not asked) its rank. */
+static int run_levels(const gs_program *p, int index, int from, int to, double t, double h,
+                      gs_state *s, int *phase, int *rank)
 {
     gs_pool *P = p->pool;
     gs_plist *pl = &p->plists[index];
-    for (int l = 0; l < pl->nlevels; l++) {
+    for (int l = from; l < to; l++) {
         int a = pl->level0[l], b = pl->level0[l + 1];
         if (a == b) continue;
+        int tl = index == p->wrap_pl ? TR_LEVELS - 1 : l;       /* the trace's slot */
         if (P->pooled && pl->spread[l]) {
-            int r = run_level_pooled(p, pl, l, t, h, s, phase);
+            int r = run_level_pooled(p, pl, l, tl, t, h, s, phase, rank);
             if (r) return r;
             continue;
         }
         gs_err first;
         first.code = 0;
-        int traced = P->trace && P->pooled && !P->calibrating && l < TR_LEVELS;
+        int traced = P->trace && P->pooled && !P->calibrating && tl < TR_LEVELS;
         double ts = traced ? wall_now() : 0.0;
         for (int pos = a; pos < b; pos += pl->chain[pos]) {
             gs_err e;
@@ -609,16 +620,23 @@ static int run_plist(const gs_program *p, int index, double t, double h, gs_stat
             if (r && (!first.code || e.pos < first.pos)) first = e;
         }
         if (traced) {
-            P->tr[l][TR_SERIAL] += wall_now() - ts;
-            P->tr[l][TR_NSERIAL] += 1;
+            P->tr[tl][TR_SERIAL] += wall_now() - ts;
+            P->tr[tl][TR_NSERIAL] += 1;
         }
         if (first.code) {
             s->err_status = first.status, s->err_id = first.id, s->err_slot = first.slot;
             if (phase != NULL) *phase = first.phase;
+            if (rank != NULL) *rank = first.pos;
             return first.code;
         }
     }
     return GS_OK;
+}
+
+static int run_plist(const gs_program *p, int index, double t, double h, gs_state *s,
+                     int *phase)
+{
+    return run_levels(p, index, 0, p->plists[index].nlevels, t, h, s, phase, NULL);
 }
 
 typedef struct { double cost; int pos, pad; } gs_item;
@@ -801,9 +819,24 @@ static void pool_tick(const gs_program *p)
     case PH_CALIBRATE: {
         P->any_spread = 0;
         double serial = 0.0;
+        if (p->wrap_pl >= 0) {      /* the wrap list runs only pooled: its chains' costs are the
+                                     * point list's chains it joins */
+            gs_plist *w = &p->plists[p->wrap_pl];
+            const gs_plist *pt = &p->plists[p->point_pl];
+            for (int pos = 0; pos < w->level0[w->nlevels]; pos++) {
+                double c = 0.0;
+                int known = 0;
+                for (int j = 0; j < 2; j++) {
+                    int from = p->wrap_from[2 * pos + j];
+                    if (from >= 0 && isfinite(pt->cost[from])) c += pt->cost[from], known = 1;
+                }
+                w->cost[pos] = known ? c : INFINITY;
+            }
+        }
         for (int i = 0; i < p->nplists; i++) {
             gs_plist *pl = &p->plists[i];
             partition(P->nthreads, pl, P->dispatch_s);
+            if (i == p->wrap_pl) continue;              /* its costs are counted above */
             for (int pos = 0; pos < pl->level0[pl->nlevels]; pos++)
                 if (isfinite(pl->cost[pos])) pl->cost_total[pos] += pl->cost[pos] * CALIBRATE_POINTS;
             /* the longest stretch of levels on the caller between two on the pool */
@@ -838,9 +871,11 @@ static void pool_tick(const gs_program *p)
 }
 
 /* points stepped in all, on the pool (the levels that go to it), timed call by call (the
- * plists' cost_total); the spin (ns) */
+ * plists' cost_total); the spin (ns); points wrapped (their first level joined the last
+ * point's last: gs_span) */
 EXPORT void gs_pool_stats(const gs_pool *P, int64_t *out)
 {
+    out[4] = P->points_wrapped;
     out[0] = P->points_all;
     out[1] = P->points_pooled;
     out[2] = P->calibrated;
@@ -1020,28 +1055,79 @@ EXPORT int gs_finish_point(const gs_program *p, gs_state *s)
     return record_due(p, s);
 }
 
+/* Whether a pooled point leaves its last level (the converters' derivative sets) open, to run
+ * as one level with the next point's first (its steps and first reads: the wrap list), so
+ * that a point synchronizes the pool once less. Each FMU still sees its calls in the same
+ * order; a row due at the point, an event point next, the span's end or a change of the
+ * pool's phase first closes the open level on its own. */
+static int wrapping(const gs_program *p)
+{
+    return p->pool != NULL && p->wrap_pl >= 0 && p->pool->pooled && !p->pool->calibrating;
+}
+
+/* The open level: the point list's last, at the point s->time (failures are after its step). */
+static int close_point(const gs_program *p, gs_state *s)
+{
+    int phase = 1, nl = p->plists[p->point_pl].nlevels;
+    int r = run_levels(p, p->point_pl, nl - 1, nl, 0.0, 0.0, s, &phase, NULL);
+    if (r) s->err_phase = 1;
+    return r;
+}
+
+static int row_due(const gs_state *s)
+{
+    return s->record && s->time >= s->next_out - s->eps;
+}
+
 /* Communication points until s->until, an event point, a full row buffer, s->max_points
  * points (counted in s->points), the time s->pause_at or s->wall_limit seconds. */
 EXPORT int gs_span(const gs_program *p, gs_state *s)
 {
     double started = s->wall_limit > 0 ? wall_now() : 0.0;
-    int r;
+    int r, open = 0;            /* open: the last point's last level is still to run */
+#define CLOSE() do { if (open) { open = 0; if ((r = close_point(p, s))) return r; } } while (0)
     if (p->pool != NULL) p->pool->last_tick = 0.0;   /* Python's time between spans is not a point's */
     for (;;) {
-        if (s->time >= s->until) return GS_DONE;
+        if (s->time >= s->until) {
+            CLOSE();
+            return GS_DONE;
+        }
+        int64_t k0 = s->k;
         double t = s->time, tn = next_time(s);
         double h = tn - t;
+        int plain = p->pool != NULL && p->point_pl >= 0 &&
+                    !(s->events_on && s->has_event && s->te <= tn + s->eps);
+        if (open && !(plain && wrapping(p))) {
+            open = 0;
+            if ((r = close_point(p, s))) {
+                s->k = k0;
+                return r;
+            }
+        }
         s->t_from = t;
         s->t_to = tn;
         s->err_phase = 0;
-        if (p->pool != NULL && p->point_pl >= 0 &&
-            !(s->events_on && s->has_event && s->te <= tn + s->eps)) {
+        if (plain) {
             /* no event here: the step and the point's passes as one list (fewer barriers) */
-            int phase = 0;
-            r = run_plist(p, p->point_pl, t, h, s, &phase);
+            int phase = 0, rank = 0, first = 0, nl = p->plists[p->point_pl].nlevels;
+            r = GS_OK;
+            if (open) {
+                open = 0, first = 1;
+                p->pool->points_wrapped += 1;
+                r = run_levels(p, p->wrap_pl, 0, 1, t, h, s, &phase, &rank);
+                if (r && rank < p->wrap_split) {    /* a call of the last point failed */
+                    s->k = k0;
+                    s->err_phase = 1;
+                    return r;
+                }
+            }
+            int leave = nl >= 2 && wrapping(p);
+            if (!r) r = run_levels(p, p->point_pl, first, leave ? nl - 1 : nl, t, h, s, &phase, NULL);
             if (r == GS_OK || phase == 1) s->time = tn, s->points += 1, s->err_phase = 1;
             if (r) return r;
+            open = leave;
             pool_tick(p);
+            if (row_due(s)) CLOSE();
             if ((r = record_due(p, s))) return r;
             goto next;
         }
@@ -1070,12 +1156,14 @@ EXPORT int gs_span(const gs_program *p, gs_state *s)
         if (s->events_on && s->has_event && s->te <= tn + s->eps) return GS_EVENT;
         if ((r = gs_finish_point(p, s))) return r;
     next:
-        if (s->nrows >= p->row_cap) return GS_FULL;
-        if (s->points >= s->max_points || s->time >= s->pause_at) return GS_LIMIT;
-        /* the clock (~20 ns) every 16 points: a span ends at most 15 points late */
-        if (s->wall_limit > 0 && (s->points & 15) == 0 && wall_now() - started > s->wall_limit)
-            return GS_LIMIT;
+        if (s->nrows >= p->row_cap || s->points >= s->max_points || s->time >= s->pause_at ||
+            /* the clock (~20 ns) every 16 points: a span ends at most 15 points late */
+            (s->wall_limit > 0 && (s->points & 15) == 0 && wall_now() - started > s->wall_limit)) {
+            CLOSE();
+            return s->nrows >= p->row_cap ? GS_FULL : GS_LIMIT;
+        }
     }
+#undef CLOSE
 }
 
 /* The layout Python must match (checked once after loading). */
