@@ -46,6 +46,8 @@ sys.path.insert(0, str(Path(__file__).parent))
 from emt_scale import emt_plant_text  # noqa: E402
 from plant_scale import SIZES, scenario_text  # noqa: E402
 
+import numpy as np  # noqa: E402
+
 
 def compiled_system(path: Path):
     from harness.scenario.load import load
@@ -104,7 +106,9 @@ def run_once(system, threads: int, folder: Path) -> dict:
             "bound": bound(native, threads) if stats and stats["calibrated"] else None,
             "threads": native.threads if native else 1,
             "pooled": native.pooled_share() if native is not None else None,
-            "spin_us": 1e6 * stats["spin_s"] if stats else None}
+            "wrapped": stats["wrapped"] / stats["points"] if stats and stats["points"] else None,
+            "spin_us": 1e6 * stats["spin_s"] if stats else None,
+            "trace": stats.get("trace") if stats else None, "points": stats["points"] if stats else None}
 
 
 def bound(native, threads: int) -> float | None:
@@ -112,16 +116,26 @@ def bound(native, threads: int) -> float | None:
     no recording): each level on the pool takes its largest share (its chains dealt
     costliest first to the least loaded thread: the best balance; the executor keeps the small
     chains in contiguous runs instead, within one small chain of it), the others take their
-    sum. None without a point list (Jacobi, iterated loops)."""
+    sum. With the wrap list (a pooled point's last level runs with the next point's first:
+    executor.c's `wrapping`) those two are one level, each instance's chains in them one.
+    None without a point list (Jacobi, iterated loops)."""
     program = native.program
     point = program._lists.get("point", -1)
     if point < 0:
         return None
     arrays = program.plist_arrays[point]
     per = arrays["cost_total"] / native.pool_stats()["calibrated"]
+    level_costs = [[per[p] for p in range(a, b) if arrays["chain"][p]]
+                   for a, b in zip(arrays["level0"][:-1], arrays["level0"][1:])]
+    wrap = program._lists.get("wrap", -1)
+    if wrap >= 0 and len(level_costs) >= 3:
+        heads = np.flatnonzero(program.plist_arrays[wrap]["chain"])
+        joined = [sum(per[q] for q in program._wrap_from[2 * h:2 * h + 2] if q >= 0)
+                  for h in heads]
+        level_costs = [joined] + level_costs[1:-1]
     serial = parallel = 0.0
-    for a, b in zip(arrays["level0"][:-1], arrays["level0"][1:]):
-        costs = sorted((per[p] for p in range(a, b) if arrays["chain"][p]), reverse=True)
+    for costs in level_costs:
+        costs = sorted(costs, reverse=True)
         load = [0.0] * threads
         for c in costs:
             load[load.index(min(load))] += c
@@ -149,6 +163,8 @@ def measure(name: str, system, stop: float, thread_counts, repeat: int) -> list[
     for t in thread_counts:
         row = {"case": name, "threads": t, "ran_on": runs[t][0]["threads"],
                "pooled": runs[t][-1]["pooled"], "spin_us": runs[t][-1]["spin_us"],
+               "wrapped": runs[t][-1]["wrapped"], "trace": runs[t][-1]["trace"],
+               "points": runs[t][-1]["points"],
                "wall_per_s": med(t, "wall") / sim, "cpu_per_s": med(t, "cpu") / sim,
                "speedup": base / med(t, "wall"), "recording_per_s": med(t, "flush") / sim,
                "walls": [r["wall"] / sim for r in runs[t]], "bound": runs[t][-1]["bound"]}
@@ -164,7 +180,8 @@ def load_average() -> str:
 
 
 def table(rows: list[dict], load_before: str) -> str:
-    head = ("case", "threads", "points on the pool", "run s per sim s (runs)", "CPU s per sim s",
+    head = ("case", "threads", "points on the pool (wrapped)", "run s per sim s (runs)",
+            "CPU s per sim s",
             "speed-up", "bound", "converters s", "network s", "recording s", "rest s (1 thread)")
     lines = [" | ".join(head), " | ".join("---" for _ in head)]
 
@@ -175,6 +192,8 @@ def table(rows: list[dict], load_before: str) -> str:
         rest = (r["wall_per_s"] - conv - net - r["recording_per_s"]
                 if conv is not None and r["threads"] == 1 else None)
         pooled = "n/a" if r["pooled"] is None else f"{100 * r['pooled']:.0f} %"
+        if r["wrapped"] is not None:
+            pooled += f" ({100 * r['wrapped']:.0f} %)"
         walls = " ".join(f"{w:.2f}" for w in r["walls"])
         lines.append(" | ".join((r["case"], f"{r['threads']} (ran on {r['ran_on']})", pooled,
                                  f"{f(r['wall_per_s'])} ({walls})", f(r["cpu_per_s"]),
@@ -190,9 +209,47 @@ def table(rows: list[dict], load_before: str) -> str:
                  "synchronization, no recording)")
     lines.append("points on the pool: the share of points whose levels ran on several threads "
                  "(every 4096 points the executor times 256, alternately in order and on the "
-                 "pool, and keeps the faster)")
+                 "pool, and keeps the faster); wrapped: the share whose first level ran with the "
+                 "last point's last level (two synchronizations a point instead of three)")
     lines.append(f"load average before: {load_before}, after: {load_average()} "
                  f"on {os.cpu_count()} cores")
+    return "\n".join(lines)
+
+
+def trace_table(rows: list[dict]) -> str:
+    """`--trace`: where a pooled run's wall time goes per point, level by level (the last run
+    of each case and thread count > 1; executor.c's TR_* figures)."""
+    head = ("case", "threads", "level", "jobs per point", "caller: publish us", "own us",
+            "wait us (asleep %)", "worker: wake-up us", "work us", "slept %", "alone us per point")
+    lines = [" | ".join(head), " | ".join("---" for _ in head)]
+    for r in rows:
+        tr, points = r.get("trace"), r.get("points")
+        if not tr or not points:
+            continue
+        for lv in range(len(tr["pooled"])):
+            jobs, alone = tr["pooled"][lv], tr["serials"][lv]
+            if not jobs and not alone:
+                continue
+            name = "wrap" if lv == len(tr["pooled"]) - 1 else str(lv)
+            if not jobs:
+                lines.append(" | ".join((r["case"], str(r["threads"]), name, "0", "", "", "", "",
+                                         "", "", f"{1e6 * tr['serial'][lv] / points:.2f}")))
+                continue
+            per = {k: 1e6 * tr[k][lv] / jobs for k in ("setup", "own", "spin", "sleep", "wake",
+                                                        "work")}
+            wait = per["spin"] + per["sleep"]
+            lines.append(" | ".join((
+                r["case"], str(r["threads"]), name, f"{jobs / points:.2f}", f"{per['setup']:.2f}",
+                f"{per['own']:.2f}", f"{wait:.2f} ({100 * tr['sleeps'][lv] / jobs:.0f})",
+                f"{per['wake']:.2f}", f"{per['work']:.2f}",
+                f"{100 * tr['worker_slept'][lv] / jobs:.0f}", "")))
+    lines.append("")
+    lines.append("per job of a pooled level: publish (the claims, a futex wake-up when a thread "
+                 "sleeps), the caller's own calls, its wait for the others (spinning or asleep); "
+                 "a worker's delay from the publication to its first claim, its work, the jobs it "
+                 "slept before; alone: a level run on the caller between pooled ones (the "
+                 "network's calls), per point; wrap: the level joining a point's last calls to "
+                 "the next point's first")
     return "\n".join(lines)
 
 
@@ -211,11 +268,15 @@ def main(argv=None) -> int:
     ap.add_argument("--vendor", type=int, default=50, choices=[10, 50, 200],
                     help="converters of the isolated vendor plant")
     ap.add_argument("--no-vendor", action="store_true", help="skip the isolated vendor plant")
+    ap.add_argument("--trace", action="store_true",
+                    help="time the pool's synchronization level by level (GRIDSYNC_POOL_TRACE)")
     ap.add_argument("--quick", action="store_true",
                     help="N = 50 for 0.05 s, the EMT plant for 0.005 s, and Case B")
     args = ap.parse_args(argv)
     if args.quick:
         args.sizes, args.stop, args.emt_stop, args.vendor = [50], 0.05, 0.005, 10
+    if args.trace:
+        os.environ["GRIDSYNC_POOL_TRACE"] = "1"      # read when a pool starts
     before = load_average()
     rows = []
     with tempfile.TemporaryDirectory(prefix="parallel-plants-") as tmp:
@@ -238,6 +299,9 @@ def main(argv=None) -> int:
         system = compiled_system(ROOT / "scenarios/case_b_ffc.toml")
         rows += measure("Case B (FFC)", system, system.options.stop, args.threads, args.repeat)
     print(table(rows, before))
+    if args.trace:
+        print()
+        print(trace_table(rows))
     return 0
 
 

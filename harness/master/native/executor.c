@@ -19,6 +19,7 @@
 #include <linux/futex.h>
 #include <math.h>
 #include <pthread.h>
+#include <sched.h>
 #include <signal.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -478,6 +479,12 @@ static void *worker(void *arg)
 {
     gs_pool *P = ((struct gs_worker *)arg)->pool;
     int i = ((struct gs_worker *)arg)->index;
+    /* a batch thread does not preempt the one that wakes it: on a busy machine, where the woken
+     * worker finds no idle core, a futex wake-up would otherwise hand the caller's core to the
+     * worker in the middle of the caller's share (measured: the caller's publication of a job
+     * went from tens of microseconds on average to a few) */
+    struct sched_param none = {0};
+    pthread_setschedparam(pthread_self(), SCHED_BATCH, &none);
     uint32_t seen = 0;
     double ended = 0.0;                 /* trace: when its last claims ended */
     for (;;) {
