@@ -18,7 +18,9 @@ scenario's recording defaults; the figures are the medians.
 
 Figures per case and thread count: run seconds per simulated second (wall, the loop after
 initialization), CPU seconds per simulated second (every thread of the process), the speed-up
-against one thread, the share of points run on the pool and where one thread's time goes:
+against one thread, the share of points run on the pool (and of those wrapped: their first
+level ran with the last point's last one, two synchronizations a point) and where one
+thread's time goes:
 inside the converters' FMI calls (steps, reads, sets), inside the network's (the serial part),
 handing rows to the writer (recording), and the rest (the executor itself and the Python
 between spans); and the bound the measured costs put on the speed-up (the network's calls
@@ -26,6 +28,9 @@ between the converters' levels are serial). The FMU figures are the executor's o
 by call on one thread every 4096 points, summed over the run) of the two-thread run. Targets on
 a quiet 2-core machine: speed-up >= 1.7 at N = 200 and 1000; Case B and the isolated vendor plant
 not slower on 2 threads; N = 1000 at <= 10 s per simulated second.
+`--trace` adds, per case run on threads, where the pool's time goes level by level (the
+caller's publication of a job, its own calls, its wait; the workers' wake-up delay, work and
+sleeps; the levels run on the caller alone), from the executor's opt-in timing.
 The machine's load average is printed before and after: on a shared machine the wall times are
 not the machine's, and the speed-up is bounded by the cores the others leave.
 """

@@ -18,7 +18,10 @@ persistent pool of threads (the caller is one of them; the others spin, then sle
 The calls are cut into levels of independent calls (`binding.levels`) and consecutive levels
 are fused into per-instance chains where no synchronization is needed between them
 (`binding.fuse`); at a point without an event the steps and both passes are one such list
-(Gauss-Seidel, no iterated loop), so a plant's point synchronizes the pool three times. Each
+(Gauss-Seidel, no iterated loop), so a plant's point has three pooled levels; between two
+pooled points without an event, the last of them (the converters' derivative sets) runs as one
+level with the next point's first (its steps and first reads: `Program._wrap`, executor.c's
+`wrapping`), so a pooled point synchronizes the pool twice. Each
 level is partitioned by its chains' cost, measured over a few points at the start and every few
 thousand points after (the large chains dealt first, the converters' in contiguous runs, so that
 two threads do not write the same cache lines of the shared buffers; a thread claims several
@@ -29,7 +32,10 @@ slower by then): the pool runs the next few thousand points only if it was faste
 not, the measurements come at doubling intervals, up to 65536 points) (`binding.ADAPTIVE`; on a
 machine whose other load leaves the threads no core it is not). An idle thread spins for
 twice the longest stretch of calls the caller runs alone between two pooled levels (at least
-`binding.SPIN_S`, at most 200 us). Results are bit-identical to one thread: every FMU gets the
+`binding.SPIN_S`, at most 200 us; time it was preempted does not count), then sleeps; the
+workers are batch threads (a woken one does not preempt the caller). `GRIDSYNC_POOL_TRACE=1`
+in the environment when the pool starts times the pool per level (`NativeLoop.pool_stats`,
+`TRACE_FIELDS`; `benchmarks/parallel.py --trace`). Results are bit-identical to one thread: every FMU gets the
 same calls in the same order, every buffer the same values. Calls of pinned instances (FMUs
 not known to be safe to call from several threads: `Master`) are always made on the caller's
 thread. Iterated algebraic loops and the recording's reads run on the caller, in order.

@@ -13,7 +13,11 @@
  * that touch neither the same instance nor the same memory: binding.levels) run on the pool's
  * threads, partitioned by their measured cost; each FMU sees the same calls with the same
  * values in the same order as on one thread, so the results are bit-identical. Calls of FMUs
- * not known to be safe to call from several threads are pinned to the calling thread.
+ * not known to be safe to call from several threads are pinned to the calling thread. A point
+ * without an event is one list (point_pl); between two pooled ones, the last level of the
+ * first runs with the first level of the next as one level (wrap_pl, gs_span's `open`), so a
+ * plant's point synchronizes the pool twice. GRIDSYNC_POOL_TRACE in the environment when a pool
+ * starts keeps the pool's own timing per level (gs_pool_trace).
  */
 #define _GNU_SOURCE
 #include <linux/futex.h>
@@ -481,8 +485,9 @@ static void *worker(void *arg)
     int i = ((struct gs_worker *)arg)->index;
     /* a batch thread does not preempt the one that wakes it: on a busy machine, where the woken
      * worker finds no idle core, a futex wake-up would otherwise hand the caller's core to the
-     * worker in the middle of the caller's share (measured: the caller's publication of a job
-     * went from tens of microseconds on average to a few) */
+     * worker in the middle of the caller's share (measured on a shared 2-core VM, pairs of
+     * runs interleaved: the caller's mean time to publish a job fell in every pair, from 22 to
+     * 9 us and from 6.5 to 1 us in the busier ones, and stayed under 1 us in quiet ones) */
     struct sched_param none = {0};
     pthread_setschedparam(pthread_self(), SCHED_BATCH, &none);
     uint32_t seen = 0;
