@@ -159,8 +159,9 @@ def test_a_plant_bit_identical_across_threads(eager, monkeypatch):
 
 def test_a_plant_point_runs_as_few_chained_levels(eager_pool):
     """The point's steps and both passes are one list: each converter's step and output read
-    are one chain, its input set and derivative read another, so the pool synchronizes three
-    times a point (the network's calls between them on the caller), not five."""
+    are one chain, its input set and derivative read another, so the point list has three
+    pooled levels (the network's calls between them on the caller), not five (two of them then
+    join across points: the next test)."""
     two = run(plant(0.12), 2)[2]
     program = two._native.program
     point = program._lists["point"]
