@@ -32,10 +32,9 @@ slower by then): the pool runs the next few thousand points only if it was faste
 not, the measurements come at doubling intervals, up to 65536 points) (`binding.ADAPTIVE`; on a
 machine whose other load leaves the threads no core it is not). An idle thread spins for
 twice the longest stretch of calls the caller runs alone between two pooled levels (at least
-`binding.SPIN_S`, at most 200 us; time it was preempted does not count), then sleeps; the
-workers are batch threads (a woken one does not preempt the caller). `GRIDSYNC_POOL_TRACE=1`
-in the environment when the pool starts times the pool per level (`NativeLoop.pool_stats`,
-`TRACE_FIELDS`; `benchmarks/parallel.py --trace`). Results are bit-identical to one thread: every FMU gets the
+`binding.SPIN_S`, at most 200 us; time it was preempted does not count), then sleeps.
+`GRIDSYNC_POOL_TRACE=1` in the environment when the pool starts times the pool per level
+(`NativeLoop.pool_stats`, `TRACE_FIELDS`; `benchmarks/parallel.py --trace`). Results are bit-identical to one thread: every FMU gets the
 same calls in the same order, every buffer the same values. Calls of pinned instances (FMUs
 not known to be safe to call from several threads: `Master`) are always made on the caller's
 thread. Iterated algebraic loops and the recording's reads run on the caller, in order.

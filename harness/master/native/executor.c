@@ -23,7 +23,6 @@
 #include <linux/futex.h>
 #include <math.h>
 #include <pthread.h>
-#include <sched.h>
 #include <signal.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -483,13 +482,6 @@ static void *worker(void *arg)
 {
     gs_pool *P = ((struct gs_worker *)arg)->pool;
     int i = ((struct gs_worker *)arg)->index;
-    /* a batch thread does not preempt the one that wakes it: on a busy machine, where the woken
-     * worker finds no idle core, a futex wake-up would otherwise hand the caller's core to the
-     * worker in the middle of the caller's share (measured on a shared 2-core VM, pairs of
-     * runs interleaved: the caller's mean time to publish a job fell in every pair, from 22 to
-     * 9 us and from 6.5 to 1 us in the busier ones, and stayed under 1 us in quiet ones) */
-    struct sched_param none = {0};
-    pthread_setschedparam(pthread_self(), SCHED_BATCH, &none);
     uint32_t seen = 0;
     double ended = 0.0;                 /* trace: when its last claims ended */
     for (;;) {
