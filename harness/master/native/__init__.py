@@ -18,7 +18,10 @@ persistent pool of threads (the caller is one of them; the others spin, then sle
 The calls are cut into levels of independent calls (`binding.levels`) and consecutive levels
 are fused into per-instance chains where no synchronization is needed between them
 (`binding.fuse`); at a point without an event the steps and both passes are one such list
-(Gauss-Seidel, no iterated loop), so a plant's point synchronizes the pool three times. Each
+(Gauss-Seidel, no iterated loop), so a plant's point has three pooled levels; between two
+pooled points without an event, the last of them (the converters' derivative sets) runs as one
+level with the next point's first (its steps and first reads: `Program._wrap`, executor.c's
+`wrapping`), so a pooled point synchronizes the pool twice. Each
 level is partitioned by its chains' cost, measured over a few points at the start and every few
 thousand points after (the large chains dealt first, the converters' in contiguous runs, so that
 two threads do not write the same cache lines of the shared buffers; a thread claims several
@@ -29,7 +32,9 @@ slower by then): the pool runs the next few thousand points only if it was faste
 not, the measurements come at doubling intervals, up to 65536 points) (`binding.ADAPTIVE`; on a
 machine whose other load leaves the threads no core it is not). An idle thread spins for
 twice the longest stretch of calls the caller runs alone between two pooled levels (at least
-`binding.SPIN_S`, at most 200 us). Results are bit-identical to one thread: every FMU gets the
+`binding.SPIN_S`, at most 200 us; time it was preempted does not count), then sleeps.
+`GRIDSYNC_POOL_TRACE=1` in the environment when the pool starts times the pool per level
+(`NativeLoop.pool_stats`, `TRACE_FIELDS`; `benchmarks/parallel.py --trace`). Results are bit-identical to one thread: every FMU gets the
 same calls in the same order, every buffer the same values. Calls of pinned instances (FMUs
 not known to be safe to call from several threads: `Master`) are always made on the caller's
 thread. Iterated algebraic loops and the recording's reads run on the caller, in order.
@@ -58,6 +63,13 @@ from harness.master.native.binding import (DONE, EVENT, FMU_ERROR, FULL, LIMIT, 
 #: recorder's writer thread keeps at most two more: a crash loses at most three chunks)
 ROWS = 500
 WALL_LIMIT = 0.05
+
+#: the pool's own timing, per level index of its lists (`GRIDSYNC_POOL_TRACE=1` in the
+#: environment when the pool starts; executor.c's TR_* fields): `pool_stats()["trace"]`
+TRACE_LEVELS = 16
+TRACE_FIELDS = ("pooled", "setup", "own", "spin", "sleep", "sleeps", "caller_chains", "wake",
+                "work", "worker_chains", "worker_slept", "lag", "serial", "serials", "idle",
+                 "idle_long")
 
 __all__ = ["DONE", "EVENT", "FULL", "LIMIT", "NativeLoop", "NativeUnavailable", "Program", "ROWS",
            "WALL_LIMIT", "nonfinite_error"]
@@ -105,7 +117,9 @@ class NativeLoop:
 
     def pool_stats(self) -> dict | None:
         """The pool's figures so far (None: no pool): `points`, `pooled` points, `calibrated`
-        points (those timed call by call: `Program.plist_arrays`' cost_total), `spin_s`."""
+        points (those timed call by call: `Program.plist_arrays`' cost_total), `spin_s`,
+        `wrapped` points (whose first level ran with the last point's last level as one
+        synchronization), and `trace` (per level: `TRACE_FIELDS`) when the pool is traced."""
         if self.program.pool is None:
             return None
         if self._close_pool is not None and self._close_pool.alive:
@@ -114,11 +128,14 @@ class NativeLoop:
 
     def _stats(self) -> None:
         import ctypes
-        out = (ctypes.c_int64 * 4)()
+        out = (ctypes.c_int64 * 5)()
         self.lib.gs_pool_stats(self.program.pool, out)
         self._last_share = out[1] / out[0] if out[0] else 0.0
         self._last_stats = {"points": out[0], "pooled": out[1], "calibrated": out[2],
-                            "spin_s": out[3] * 1e-9}
+                            "spin_s": out[3] * 1e-9, "wrapped": out[4]}
+        trace = np.zeros((TRACE_LEVELS, len(TRACE_FIELDS)))
+        if self.lib.gs_pool_trace(self.program.pool, trace.ctypes.data):
+            self._last_stats["trace"] = {f: trace[:, j].copy() for j, f in enumerate(TRACE_FIELDS)}
 
     def close(self) -> None:
         """Stop the pool's threads (the loop must not be run after this)."""

@@ -13,7 +13,11 @@
  * that touch neither the same instance nor the same memory: binding.levels) run on the pool's
  * threads, partitioned by their measured cost; each FMU sees the same calls with the same
  * values in the same order as on one thread, so the results are bit-identical. Calls of FMUs
- * not known to be safe to call from several threads are pinned to the calling thread.
+ * not known to be safe to call from several threads are pinned to the calling thread. A point
+ * without an event is one list (point_pl); between two pooled ones, the last level of the
+ * first runs with the first level of the next as one level (wrap_pl, gs_span's `open`), so a
+ * plant's point synchronizes the pool twice. GRIDSYNC_POOL_TRACE in the environment when a pool
+ * starts keeps the pool's own timing per level (gs_pool_trace).
  */
 #define _GNU_SOURCE
 #include <linux/futex.h>
@@ -103,7 +107,13 @@ typedef struct {
     int jsets_pl, jgets_pl, jdsets_pl, jdgets_pl;
     int point_pl;               /* a point's steppers, value and derivative passes as one list
                                  * (-1: none; used at points without an event) */
+    int wrap_pl;                /* the point list's last level and its first as one level
+                                 * (-1: none), run between two points on the pool: */
+    int wrap_split;             /* its calls of rank < wrap_split are the earlier point's */
     int pad3;
+    const int *wrap_from;       /* per wrap list position (chain heads): the point list's
+                                 * heads of the same instance, in its last and first level
+                                 * (-1: none), whose costs make the chain's */
 } gs_program;
 
 /* One list of calls (actions and steppers) in levels: the chains of a level are independent.
@@ -258,6 +268,27 @@ typedef struct {
     int code, pos, status, id, slot, phase;    /* pos: the failing call's rank; phase 0: a step */
 } gs_err;
 
+/* The pool's own timing (GRIDSYNC_POOL_TRACE in the environment when the pool is created; off:
+ * one predictable branch per level): per level index of the lists run, summed over the run. */
+#define TR_LEVELS 16
+enum { TR_POOLED,       /* times the level ran on the pool */
+       TR_SETUP,        /* caller: publishing the job (claims, futex wake when a worker sleeps) */
+       TR_OWN,          /* caller: its pinned chains and its claims */
+       TR_SPIN,         /* caller: waiting for the others, spinning */
+       TR_SLEEP,        /* caller: waiting for the others, asleep (and its count) */
+       TR_NSLEEP,
+       TR_CALLER_CHAINS,
+       TR_WAKE,         /* worker: from the job's publication to its first claim */
+       TR_WORK,         /* worker: claiming and running */
+       TR_WORKER_CHAINS,
+       TR_WORKER_SLEPT, /* worker: jobs it was asleep for */
+       TR_LAG,          /* caller's wait that was the worker finishing after the caller */
+       TR_SERIAL,       /* the level run on the caller alone (its count: TR_NSERIAL) */
+       TR_NSERIAL,
+       TR_IDLE,         /* worker: from its last claims to this job's publication (> 0 only) */
+       TR_IDLE_LONG,    /* ... the jobs it had waited more than 50 us for */
+       TR_FIELDS };
+
 /* The job is one level: the caller runs its pinned calls, then every thread (the caller too)
  * claims the calls of its own share a few at a time (the partition keeps an instance on the
  * same thread from point to point: its state stays in that core's cache), in partition's
@@ -293,10 +324,16 @@ typedef struct gs_pool {
     double last_tick, measured[2];   /* wall of the points measured in order / on the pool */
     int64_t samples[2];
     int64_t points_pooled, points_all;
+    int64_t points_wrapped;     /* points whose first level ran with the last one's (wrap) */
     int any_spread;             /* the partition sends at least one level to the pool */
     int64_t period;             /* points from one calibration to the next */
     int64_t calibrated;         /* points timed call by call, in all (cost_total's) */
     int skip, measuring;        /* measurements still to skip; this period measured */
+    int trace, tlevel;          /* GRIDSYNC_POOL_TRACE set: the figures below are kept (the
+                                 * job's at tr[tlevel]) */
+    double bumped;              /* trace: when the caller published the job */
+    double worker_end;          /* trace: when a worker last finished its claims */
+    double tr[TR_LEVELS][TR_FIELDS];   /* trace: per level of a list, summed (gs_pool_trace) */
 } gs_pool;
 
 #define CLAIM_MAX 0xFFFF        /* calls per level a pool can take (more: the level runs in order) */
@@ -321,17 +358,23 @@ static inline void cpu_relax(void)
 #endif
 }
 
-/* Spin until *word != value or spin_s seconds passed; returns whether it changed. */
+/* Spin until *word != value or spin_s seconds passed; returns whether it changed. A gap of
+ * more than PREEMPTED between two looks at the clock was this thread not running (the machine's
+ * other load took the core): it does not count, so a preempted thread spins on when it runs
+ * again instead of going to sleep and costing the caller a futex wake-up. */
+#define PREEMPTED 20e-6
 static int spin_while(uint32_t *word, uint32_t value, double spin_s)
 {
-    double until = 0.0;
+    double until = 0.0, last = 0.0;
     for (int n = 1;; n++) {
         if (LOAD(word) != value) return 1;
         cpu_relax();
         if ((n & 63) == 0) {
             double now = wall_now();
             if (until == 0.0) until = now + spin_s;
+            else if (now - last > PREEMPTED) until += now - last;
             else if (now > until) return 0;
+            last = now;
         }
     }
 }
@@ -382,7 +425,7 @@ static void record_error(gs_pool *P, const gs_err *e)
  * middle, and the owner keeps the instances it ran at the last point, in its core's cache),
  * `chunk` chains per claim (one atomic per ~1 us of calls, not one per converter's 50 ns
  * derivative set). The chains run are counted once per job, not one atomic add per chain. */
-static void claim_calls(gs_pool *P, int i)
+static uint32_t claim_calls(gs_pool *P, int i)
 {
     uint32_t ran = 0, job = 0, total = 0;
     for (int d = 0; d < P->nthreads; d++) {
@@ -425,6 +468,7 @@ static void claim_calls(gs_pool *P, int i)
     }
     /* the job cannot end (nor a next one start) before this add: claimed chains all belong to it */
     if (ran && ADD(&P->done, ran) == total && LOAD(&P->waiting)) futex_wake(&P->done, 1);
+    return ran;
 }
 
 static double spin_of(gs_pool *P)
@@ -439,8 +483,11 @@ static void *worker(void *arg)
     gs_pool *P = ((struct gs_worker *)arg)->pool;
     int i = ((struct gs_worker *)arg)->index;
     uint32_t seen = 0;
+    double ended = 0.0;                 /* trace: when its last claims ended */
     for (;;) {
+        int slept = 0;
         if (!spin_while(&P->gen, seen, spin_of(P))) {
+            slept = 1;
             for (;;) {
                 ADD(&P->sleepers, 1);
                 if (LOAD(&P->gen) == seen) futex_wait(&P->gen, seen);
@@ -450,20 +497,39 @@ static void *worker(void *arg)
         }
         seen = LOAD(&P->gen);
         if (LOAD(&P->quit)) return NULL;
-        claim_calls(P, i);
+        if (!P->trace) {
+            claim_calls(P, i);
+            continue;
+        }
+        double t0 = wall_now(), bumped;
+        __atomic_load(&P->bumped, &bumped, __ATOMIC_ACQUIRE);
+        int level = P->tlevel;
+        uint32_t ran = claim_calls(P, i);
+        double t1 = wall_now();
+        if (ran && level < TR_LEVELS) {        /* only a worker that took part writes these */
+            double *tr = P->tr[level];
+            tr[TR_WAKE] += t0 - bumped, tr[TR_WORK] += t1 - t0;
+            tr[TR_WORKER_CHAINS] += ran, tr[TR_WORKER_SLEPT] += slept;
+            if (ended > 0.0 && bumped > ended) {
+                tr[TR_IDLE] += bumped - ended;
+                tr[TR_IDLE_LONG] += bumped - ended > 50e-6;
+            }
+            ended = t1;
+            __atomic_store(&P->worker_end, &t1, __ATOMIC_RELEASE);
+        }
     }
 }
 
 /* Level l of pl on the pool (this thread among it); the failure reported is the one of the
  * lowest rank, as when the level runs unfused in order. */
-static int run_level_pooled(const gs_program *p, const gs_plist *pl, int l, double t, double h,
-                            gs_state *s, int *phase)
+static int run_level_pooled(const gs_program *p, const gs_plist *pl, int l, int tl, double t,
+                            double h, gs_state *s, int *phase, int *rank)
 {
     gs_pool *P = p->pool;
     int T = P->nthreads;
     const int *off = pl->part0 + (size_t)l * (size_t)(T + 3);
     uint32_t n = (uint32_t)(off[T + 1] - off[1]);
-    P->p = p, P->pl = pl, P->level = l, P->t = t, P->h = h, P->total = n;
+    P->p = p, P->pl = pl, P->level = l, P->tlevel = tl, P->t = t, P->h = h, P->total = n;
     P->chunk = off[T + 2] > 0 ? (uint32_t)off[T + 2] : 1;
     P->check_finite = s->check_finite, P->profile = s->profile;
     P->err.code = 0;
@@ -472,8 +538,18 @@ static int run_level_pooled(const gs_program *p, const gs_plist *pl, int l, doub
     for (int j = 0; j < T; j++)
         STORE(&P->claim[j][0], ((uint64_t)P->jobs << 32) |
                                ((uint64_t)(off[2 + j] - off[1 + j]) << 16));
+    double t0 = 0.0, t1 = 0.0, t2 = 0.0, t3 = 0.0;
+    int slept = 0;
+    if (P->trace) {
+        t0 = wall_now();
+        double zero = 0.0;
+        __atomic_store(&P->worker_end, &zero, __ATOMIC_RELAXED);
+        __atomic_store(&P->bumped, &t0, __ATOMIC_RELEASE);
+    }
     ADD(&P->gen, 1);
     if (LOAD(&P->sleepers)) futex_wake(&P->gen, GS_MAX_THREADS);
+    if (P->trace) t1 = wall_now();
+    uint32_t mine = 0;
     for (int k = off[0]; k < off[1]; k++) {           /* the pinned chains, here */
         gs_err e;
         e.code = 0;
@@ -481,15 +557,27 @@ static int run_level_pooled(const gs_program *p, const gs_plist *pl, int l, doub
                      s->profile ? &P->fmu_s[0][0] : NULL, &e))
             record_error(P, &e);
     }
-    claim_calls(P, 0);
+    mine += claim_calls(P, 0);
+    if (P->trace) t2 = t3 = wall_now();
     for (;;) {
         uint32_t v = LOAD(&P->done);
         if (v == n) break;
         if (spin_while(&P->done, v, P->spin_s)) continue;
+        if (P->trace) t3 = wall_now();
+        slept = 1;
         STORE(&P->waiting, 1);
         while ((v = LOAD(&P->done)) != n) futex_wait(&P->done, v);
         STORE(&P->waiting, 0);
         break;
+    }
+    if (P->trace && tl < TR_LEVELS) {
+        double t4 = wall_now(), *tr = P->tr[tl], wend;
+        if (!slept) t3 = t4;
+        __atomic_load(&P->worker_end, &wend, __ATOMIC_ACQUIRE);
+        tr[TR_POOLED] += 1, tr[TR_SETUP] += t1 - t0, tr[TR_OWN] += t2 - t1;
+        tr[TR_SPIN] += t3 - t2, tr[TR_SLEEP] += t4 - t3, tr[TR_NSLEEP] += slept;
+        tr[TR_CALLER_CHAINS] += (double)(off[1] - off[0]) + mine;
+        if (wend > t2) tr[TR_LAG] += wend - t2;
     }
     if (s->profile)
         for (int i = 0; i < P->nthreads; i++) s->fmu_seconds += P->fmu_s[i][0], P->fmu_s[i][0] = 0.0;
@@ -498,27 +586,32 @@ static int run_level_pooled(const gs_program *p, const gs_plist *pl, int l, doub
     s->err_id = P->err.id;
     s->err_slot = P->err.slot;
     if (phase != NULL) *phase = P->err.phase;
+    if (rank != NULL) *rank = P->err.pos;
     return P->err.code;
 }
 
-/* The list's levels in order, each on the pool or here chain by chain; a failure ends the
- * level's chain, the level's other chains still run and the lowest rank is reported (as from
- * the pool). `phase` (NULL: not asked) gets the failure's phase (0: a step, 1: after). */
-static int run_plist(const gs_program *p, int index, double t, double h, gs_state *s,
-                     int *phase)
+/* Levels from .. to - 1 of the list in order, each on the pool or here chain by chain; a
+ * failure ends the level's chain, the level's other chains still run and the lowest rank is
+ * reported (as from the pool). `phase` (NULL: not asked) gets the failure's phase (0: a step,
+ * 1: after), `rank` (NULL: not asked) its rank. */
+static int run_levels(const gs_program *p, int index, int from, int to, double t, double h,
+                      gs_state *s, int *phase, int *rank)
 {
     gs_pool *P = p->pool;
     gs_plist *pl = &p->plists[index];
-    for (int l = 0; l < pl->nlevels; l++) {
+    for (int l = from; l < to; l++) {
         int a = pl->level0[l], b = pl->level0[l + 1];
         if (a == b) continue;
+        int tl = index == p->wrap_pl ? TR_LEVELS - 1 : l;       /* the trace's slot */
         if (P->pooled && pl->spread[l]) {
-            int r = run_level_pooled(p, pl, l, t, h, s, phase);
+            int r = run_level_pooled(p, pl, l, tl, t, h, s, phase, rank);
             if (r) return r;
             continue;
         }
         gs_err first;
         first.code = 0;
+        int traced = P->trace && P->pooled && !P->calibrating && tl < TR_LEVELS;
+        double ts = traced ? wall_now() : 0.0;
         for (int pos = a; pos < b; pos += pl->chain[pos]) {
             gs_err e;
             double t0 = P->calibrating > 0 ? wall_now() : 0.0;
@@ -530,13 +623,24 @@ static int run_plist(const gs_program *p, int index, double t, double h, gs_stat
             }
             if (r && (!first.code || e.pos < first.pos)) first = e;
         }
+        if (traced) {
+            P->tr[tl][TR_SERIAL] += wall_now() - ts;
+            P->tr[tl][TR_NSERIAL] += 1;
+        }
         if (first.code) {
             s->err_status = first.status, s->err_id = first.id, s->err_slot = first.slot;
             if (phase != NULL) *phase = first.phase;
+            if (rank != NULL) *rank = first.pos;
             return first.code;
         }
     }
     return GS_OK;
+}
+
+static int run_plist(const gs_program *p, int index, double t, double h, gs_state *s,
+                     int *phase)
+{
+    return run_levels(p, index, 0, p->plists[index].nlevels, t, h, s, phase, NULL);
 }
 
 typedef struct { double cost; int pos, pad; } gs_item;
@@ -719,9 +823,24 @@ static void pool_tick(const gs_program *p)
     case PH_CALIBRATE: {
         P->any_spread = 0;
         double serial = 0.0;
+        if (p->wrap_pl >= 0) {      /* the wrap list runs only pooled: its chains' costs are the
+                                     * point list's chains it joins */
+            gs_plist *w = &p->plists[p->wrap_pl];
+            const gs_plist *pt = &p->plists[p->point_pl];
+            for (int pos = 0; pos < w->level0[w->nlevels]; pos++) {
+                double c = 0.0;
+                int known = 0;
+                for (int j = 0; j < 2; j++) {
+                    int from = p->wrap_from[2 * pos + j];
+                    if (from >= 0 && isfinite(pt->cost[from])) c += pt->cost[from], known = 1;
+                }
+                w->cost[pos] = known ? c : INFINITY;
+            }
+        }
         for (int i = 0; i < p->nplists; i++) {
             gs_plist *pl = &p->plists[i];
             partition(P->nthreads, pl, P->dispatch_s);
+            if (i == p->wrap_pl) continue;              /* its costs are counted above */
             for (int pos = 0; pos < pl->level0[pl->nlevels]; pos++)
                 if (isfinite(pl->cost[pos])) pl->cost_total[pos] += pl->cost[pos] * CALIBRATE_POINTS;
             /* the longest stretch of levels on the caller between two on the pool */
@@ -756,13 +875,23 @@ static void pool_tick(const gs_program *p)
 }
 
 /* points stepped in all, on the pool (the levels that go to it), timed call by call (the
- * plists' cost_total); the spin (ns) */
+ * plists' cost_total); the spin (ns); points wrapped (their first level joined the last
+ * point's last: gs_span) */
 EXPORT void gs_pool_stats(const gs_pool *P, int64_t *out)
 {
+    out[4] = P->points_wrapped;
     out[0] = P->points_all;
     out[1] = P->points_pooled;
     out[2] = P->calibrated;
     out[3] = (int64_t)(P->spin_s * 1e9);
+}
+
+/* The trace (TR_LEVELS x TR_FIELDS doubles; zeros when not traced), and whether it is on. */
+EXPORT int gs_pool_trace(const gs_pool *P, double *out)
+{
+    for (int l = 0; l < TR_LEVELS; l++)
+        for (int f = 0; f < TR_FIELDS; f++) out[l * TR_FIELDS + f] = P->tr[l][f];
+    return P->trace;
 }
 
 EXPORT void gs_pool_destroy(gs_pool *P)
@@ -786,6 +915,8 @@ EXPORT gs_pool *gs_pool_create(int nthreads, double spin_s, double dispatch_s, i
     P->spin_s = P->spin_least = spin_s;
     P->dispatch_s = dispatch_s;
     P->adaptive = adaptive;
+    const char *trace = getenv("GRIDSYNC_POOL_TRACE");
+    P->trace = trace != NULL && *trace != '\0' && *trace != '0';
     P->phase = PH_CALIBRATE, P->calibrating = 1, P->left = CALIBRATE_POINTS;
     P->period = CALIBRATE_EVERY / 2;   /* doubled at the first decision when the pool loses */
     P->started = 1;
@@ -928,28 +1059,79 @@ EXPORT int gs_finish_point(const gs_program *p, gs_state *s)
     return record_due(p, s);
 }
 
+/* Whether a pooled point leaves its last level (the converters' derivative sets) open, to run
+ * as one level with the next point's first (its steps and first reads: the wrap list), so
+ * that a point synchronizes the pool once less. Each FMU still sees its calls in the same
+ * order; a row due at the point, an event point next, the span's end or a change of the
+ * pool's phase first closes the open level on its own. */
+static int wrapping(const gs_program *p)
+{
+    return p->pool != NULL && p->wrap_pl >= 0 && p->pool->pooled && !p->pool->calibrating;
+}
+
+/* The open level: the point list's last, at the point s->time (failures are after its step). */
+static int close_point(const gs_program *p, gs_state *s)
+{
+    int phase = 1, nl = p->plists[p->point_pl].nlevels;
+    int r = run_levels(p, p->point_pl, nl - 1, nl, 0.0, 0.0, s, &phase, NULL);
+    if (r) s->err_phase = 1;
+    return r;
+}
+
+static int row_due(const gs_state *s)
+{
+    return s->record && s->time >= s->next_out - s->eps;
+}
+
 /* Communication points until s->until, an event point, a full row buffer, s->max_points
  * points (counted in s->points), the time s->pause_at or s->wall_limit seconds. */
 EXPORT int gs_span(const gs_program *p, gs_state *s)
 {
     double started = s->wall_limit > 0 ? wall_now() : 0.0;
-    int r;
+    int r, open = 0;            /* open: the last point's last level is still to run */
+#define CLOSE() do { if (open) { open = 0; if ((r = close_point(p, s))) return r; } } while (0)
     if (p->pool != NULL) p->pool->last_tick = 0.0;   /* Python's time between spans is not a point's */
     for (;;) {
-        if (s->time >= s->until) return GS_DONE;
+        if (s->time >= s->until) {
+            CLOSE();
+            return GS_DONE;
+        }
+        int64_t k0 = s->k;
         double t = s->time, tn = next_time(s);
         double h = tn - t;
+        int plain = p->pool != NULL && p->point_pl >= 0 &&
+                    !(s->events_on && s->has_event && s->te <= tn + s->eps);
+        if (open && !(plain && wrapping(p))) {
+            open = 0;
+            if ((r = close_point(p, s))) {
+                s->k = k0;
+                return r;
+            }
+        }
         s->t_from = t;
         s->t_to = tn;
         s->err_phase = 0;
-        if (p->pool != NULL && p->point_pl >= 0 &&
-            !(s->events_on && s->has_event && s->te <= tn + s->eps)) {
+        if (plain) {
             /* no event here: the step and the point's passes as one list (fewer barriers) */
-            int phase = 0;
-            r = run_plist(p, p->point_pl, t, h, s, &phase);
+            int phase = 0, rank = 0, first = 0, nl = p->plists[p->point_pl].nlevels;
+            r = GS_OK;
+            if (open) {
+                open = 0, first = 1;
+                p->pool->points_wrapped += 1;
+                r = run_levels(p, p->wrap_pl, 0, 1, t, h, s, &phase, &rank);
+                if (r && rank < p->wrap_split) {    /* a call of the last point failed */
+                    s->k = k0;
+                    s->err_phase = 1;
+                    return r;
+                }
+            }
+            int leave = nl >= 2 && wrapping(p);
+            if (!r) r = run_levels(p, p->point_pl, first, leave ? nl - 1 : nl, t, h, s, &phase, NULL);
             if (r == GS_OK || phase == 1) s->time = tn, s->points += 1, s->err_phase = 1;
             if (r) return r;
+            open = leave;
             pool_tick(p);
+            if (row_due(s)) CLOSE();
             if ((r = record_due(p, s))) return r;
             goto next;
         }
@@ -978,12 +1160,14 @@ EXPORT int gs_span(const gs_program *p, gs_state *s)
         if (s->events_on && s->has_event && s->te <= tn + s->eps) return GS_EVENT;
         if ((r = gs_finish_point(p, s))) return r;
     next:
-        if (s->nrows >= p->row_cap) return GS_FULL;
-        if (s->points >= s->max_points || s->time >= s->pause_at) return GS_LIMIT;
-        /* the clock (~20 ns) every 16 points: a span ends at most 15 points late */
-        if (s->wall_limit > 0 && (s->points & 15) == 0 && wall_now() - started > s->wall_limit)
-            return GS_LIMIT;
+        if (s->nrows >= p->row_cap || s->points >= s->max_points || s->time >= s->pause_at ||
+            /* the clock (~20 ns) every 16 points: a span ends at most 15 points late */
+            (s->wall_limit > 0 && (s->points & 15) == 0 && wall_now() - started > s->wall_limit)) {
+            CLOSE();
+            return s->nrows >= p->row_cap ? GS_FULL : GS_LIMIT;
+        }
     }
+#undef CLOSE
 }
 
 /* The layout Python must match (checked once after loading). */
