@@ -75,6 +75,10 @@ typedef struct {
     double deadline, run_timeout;    /* CLOCK_MONOTONIC s when the run's time is up (0: never) */
 } Inst;
 
+#define ADAPT_BLOCK 16
+#define ADAPT_MEASURE 256
+#define ADAPT_RUN 4096
+
 struct Host {
     Host *next;
     char label[1024], group[128];   /* the first instance's FMU; who may share the host */
@@ -95,8 +99,10 @@ struct Host {
     gsi_spin spin;
     struct HostLoop *loops;          /* the algebraic loops iterated in this host */
     int adaptive;                    /* measure whether spinning pays (adapt) */
+    int stepping;                    /* an instance has stepped: the run's loop has begun */
     uint32_t adapt_count;
-    double adapt_t0, adapt_time[2];  /* wall of the blocks that spun / slept */
+    double adapt_t0;
+    double adapt_block[2][ADAPT_MEASURE / ADAPT_BLOCK / 2];   /* wall of the blocks that spun / slept */
     uint32_t decisions, spins;       /* decisions taken, how many for spinning */
 };
 
@@ -274,27 +280,39 @@ static void ended(Host *h, int st, Inst *fallback, int fallback_op) {
  * has none to spare. Every ADAPT_RUN messages, ADAPT_MEASURE messages alternate in blocks of
  * ADAPT_BLOCK between spinning (both sides, bounded by gsi_spin) and sleeping at once, timed
  * from post to post (the whole cycle: the master's work, the host's, both wake-ups); the
- * rest runs the faster way. */
-#define ADAPT_BLOCK 16
-#define ADAPT_MEASURE 256
-#define ADAPT_RUN 4096
+ * rest runs the way whose median block was faster. Counted from the first fmi2DoStep: the
+ * messages of instantiation and initialization are apart by the master's Python. */
+
+static int by_value(const void *a, const void *b) {
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+static double median(double *v, int n) {
+    qsort(v, (size_t)n, sizeof *v, by_value);
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
 
 static void adapt(Host *h, double now) {
+    enum { HALF = ADAPT_MEASURE / ADAPT_BLOCK / 2 };
+    if (!h->stepping) return;        /* initialization's messages have Python between them */
     uint32_t k = h->adapt_count++;
     if (k < ADAPT_MEASURE) {
         if (k % ADAPT_BLOCK == 0) {
-            if (k > 0) h->adapt_time[h->H->no_spin] += now - h->adapt_t0;
+            uint32_t b = k / ADAPT_BLOCK;
+            if (k > 0) h->adapt_block[(b - 1) % 2][(b - 1) / 2] = now - h->adapt_t0;
             h->adapt_t0 = now;
-            gsi_store(&h->H->no_spin, (k / ADAPT_BLOCK) % 2);
+            gsi_store(&h->H->no_spin, b % 2);
         }
     } else if (k == ADAPT_MEASURE) {
-        h->adapt_time[h->H->no_spin] += now - h->adapt_t0;
-        gsi_store(&h->H->no_spin, h->adapt_time[1] < h->adapt_time[0]);
+        h->adapt_block[1][HALF - 1] = now - h->adapt_t0;
+        /* medians: a block with a pause of the master's (Python between spans, a row chunk
+         * written) says nothing about the waits */
+        gsi_store(&h->H->no_spin, median(h->adapt_block[1], HALF) < median(h->adapt_block[0], HALF));
         h->spins += h->H->no_spin == 0;
         h->decisions++;
     } else if (k >= ADAPT_MEASURE + ADAPT_RUN) {
         h->adapt_count = 0;
-        h->adapt_time[0] = h->adapt_time[1] = 0;
     }
 }
 
@@ -1293,6 +1311,7 @@ static fmi2Status do_step(Inst *I, double t, double h, int noSetPrior) {
     S->step_h = h;
     S->step_flag = noSetPrior;
     S->step_pending = 1;
+    I->host->stepping = 1;
     invalidate_all(I);
     enqueue(I);
     /* the host's last instance to step: its message goes now, the host steps them all while
