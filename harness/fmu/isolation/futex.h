@@ -59,9 +59,11 @@ static inline int gsi_wait(volatile uint32_t *seq, volatile uint32_t *waiting, u
         t0 = gsi_now();
         double budget = sp->est < sp->max ? 1.5 * sp->est + 2e-6 : 0;
         if (budget > sp->max) budget = sp->max;
-        /* a probe now and then: the waits measured after a sleep include the wake-up, which
-         * alone may exceed the limit in a virtual machine */
-        if (budget == 0 && ++sp->sleeps % 32 == 0) budget = 4e-6;
+        /* a probe now and then, spinning the whole limit: the waits measured after a sleep
+         * include the wake-up, which alone may exceed the limit in a virtual machine, so a
+         * side that sleeps would go on sleeping on its own wake-ups; a probe sees the wait
+         * without them (a probe every 32 waits costs at most 1/32 of the limit each wait) */
+        if (budget == 0 && ++sp->sleeps % 32 == 0) budget = sp->max;
         if (budget > 0) {
             double until = t0 + budget;
             for (;;) {

@@ -627,10 +627,14 @@ int main(int argc, char **argv) {
         snprintf(preload_error, sizeof preload_error, "%s: cannot load %s for its embedded Python: %s",
                  argv[3], preload, dlerror());
     load(argv[2], argv[3]);
-    uint32_t seen = 0;
+    uint32_t seen = 0, epoch = 0;
     gsi_spin spin;
     gsi_spin_init(&spin, H->spin_s);
     for (;;) {
+        if (gsi_load(&H->spin_epoch) != epoch) {      /* the run's stepping begins */
+            epoch = gsi_load(&H->spin_epoch);
+            gsi_spin_init(&spin, H->spin_s);
+        }
         int how = gsi_wait(&H->req_seq, &H->req_waiting, seen,
                            gsi_load(&H->no_spin) ? NULL : &spin, 0);
         seen = gsi_load(&H->req_seq);

@@ -84,7 +84,7 @@ typedef struct {
     uint32_t nbatch;                 /* entries in batch[] */
     int32_t current;                 /* the slot whose FMU call runs now (-1: none) */
     int32_t current_op;              /* ... and which call (GSI_*) */
-    uint32_t pad;
+    uint32_t spin_epoch;             /* the shim starts the host's wait estimate afresh when it changes */
     double call_start;               /* CLOCK_MONOTONIC s when that call began (when timed) */
     uint32_t timed;                  /* the shim checks calls against a step_timeout */
     uint32_t no_spin;                /* the shim measured that spinning loses: sleep at once */

@@ -78,6 +78,8 @@ typedef struct {
 #define ADAPT_BLOCK 16
 #define ADAPT_MEASURE 256
 #define ADAPT_RUN 4096
+#define ADAPT_RUN_ASLEEP 2048
+#define SLEEP_WINS 0.8
 
 struct Host {
     Host *next;
@@ -111,8 +113,12 @@ static Host *hosts;
 static Config pending;
 static int have_pending;
 static int failed_state, failed_detail;   /* how the host of the last failed fmi2Instantiate ended */
-static const double SPIN_S = 50e-6;   /* max spin of a host; $GRIDSYNC_ISOLATION_SPIN_US */
-static const double MASTER_SPIN = 4;  /* the master's, in SPIN_S; $GRIDSYNC_ISOLATION_WAIT_US */
+/* A plant's host waits for the master's value pass (tens to a few hundred us at N = 200), the
+ * master for the host's steps (about 2 us per vendor converter); sleeping instead costs two
+ * wake-ups a point, 7-120 us each in the virtual machine this was measured on. Whether the
+ * spin pays at all is measured (adapt). */
+static const double SPIN_S = 300e-6;  /* max spin of a host; $GRIDSYNC_ISOLATION_SPIN_US */
+static const double MASTER_SPIN = 7;  /* the master's, in SPIN_S; $GRIDSYNC_ISOLATION_WAIT_US */
 static const long long SLICE_NS = 20000000LL;   /* how often a silent host is checked on */
 
 static uint64_t messages;           /* sent to hosts, for the benchmarks */
@@ -280,7 +286,8 @@ static void ended(Host *h, int st, Inst *fallback, int fallback_op) {
  * has none to spare. Every ADAPT_RUN messages, ADAPT_MEASURE messages alternate in blocks of
  * ADAPT_BLOCK between spinning (both sides, bounded by gsi_spin) and sleeping at once, timed
  * from post to post (the whole cycle: the master's work, the host's, both wake-ups); the
- * rest runs the way whose median block was faster. Counted from the first fmi2DoStep: the
+ * rest runs the way whose median block was faster (sleeping: only when faster by a fifth, and
+ * then measured again after ADAPT_RUN_ASLEEP messages). Counted from the first fmi2DoStep: the
  * messages of instantiation and initialization are apart by the master's Python. */
 
 static int by_value(const void *a, const void *b) {
@@ -308,11 +315,15 @@ static void adapt(Host *h, double now) {
         h->adapt_block[1][HALF - 1] = now - h->adapt_t0;
         /* medians: a block with a pause of the master's (Python between spans, a row chunk
          * written) says nothing about the waits */
-        gsi_store(&h->H->no_spin, median(h->adapt_block[1], HALF) < median(h->adapt_block[0], HALF));
+        /* sleeping only when clearly faster: when both are alike (the host process not yet
+         * settled on a core of its own, the machine busy meanwhile) a wrong choice of
+         * sleeping costs two wake-ups a message, of spinning at most the spin limit */
+        gsi_store(&h->H->no_spin,
+                  median(h->adapt_block[1], HALF) < SLEEP_WINS * median(h->adapt_block[0], HALF));
         h->spins += h->H->no_spin == 0;
         h->decisions++;
-    } else if (k >= ADAPT_MEASURE + ADAPT_RUN) {
-        h->adapt_count = 0;
+    } else if (k >= ADAPT_MEASURE + (h->H->no_spin ? ADAPT_RUN_ASLEEP : ADAPT_RUN)) {
+        h->adapt_count = 0;          /* a choice of sleeping is checked again soon */
     }
 }
 
@@ -1311,7 +1322,13 @@ static fmi2Status do_step(Inst *I, double t, double h, int noSetPrior) {
     S->step_h = h;
     S->step_flag = noSetPrior;
     S->step_pending = 1;
-    I->host->stepping = 1;
+    if (!I->host->stepping) {
+        /* both sides' waits so far were initialization's, apart by the master's Python:
+         * the estimates start afresh for the run's, and so does the spin decision (adapt) */
+        I->host->stepping = 1;
+        I->host->spin.est = I->host->spin.max / 2;
+        gsi_store(&I->host->H->spin_epoch, gsi_load(&I->host->H->spin_epoch) + 1);
+    }
     invalidate_all(I);
     enqueue(I);
     /* the host's last instance to step: its message goes now, the host steps them all while
