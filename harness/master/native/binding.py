@@ -384,11 +384,17 @@ class Program:
         self._keep.append(wrap_from)
         self._lists["wrap"], self._wrap_split, self._wrap_from = index, len(last), wrap_from
 
+    def _task(self, task: int) -> tuple[int, tuple[int, frozenset, frozenset]]:
+        """A task's meta id and what it touches: (its instance's handle, reads, writes)."""
+        if task < 0:
+            st = self.steppers[-1 - task]
+            return st.id, (st.handle, frozenset(), frozenset())
+        a = self.actions[task]
+        return a.id, self.access[a.id]
+
     def _handle(self, task: int) -> int:
         """The instance a task calls (its handle)."""
-        if task < 0:
-            return self.steppers[-1 - task].handle
-        return self.access[self.actions[task].id][0]
+        return self._task(task)[1][0]
 
     def _plist(self, tasks: list[int], split: int | None = None) -> int:
         """The list of these tasks (action indices, stepper i as -1 - i) in fused levels
@@ -396,16 +402,11 @@ class Program:
         tasks from there on rank after those before it (failures are reported in rank order)."""
         ids, accesses, queued = [], [], []
         for task in tasks:
-            if task < 0:
-                st = self.steppers[-1 - task]
-                ids.append(st.id)
-                accesses.append((st.handle, frozenset(), frozenset()))
-                shim = 1
-            else:
-                ids.append(self.actions[task].id)
-                accesses.append(self.access[ids[-1]])
-                shim = 1 if self.actions[task].kind in (SET_REAL, SET_DER) else -1
-            queued.append(shim if self._isolated(self.meta[ids[-1]][0]) else 0)
+            ident, access = self._task(task)
+            ids.append(ident)
+            accesses.append(access)
+            shim = 1 if task < 0 or self.actions[task].kind in (SET_REAL, SET_DER) else -1
+            queued.append(shim if self._isolated(self.meta[ident][0]) else 0)
         level = levels(accesses)
         groups = fuse(accesses, level, queued)
         if not groups or max(len(g) for g in groups) < 2:
