@@ -166,11 +166,9 @@ def loop_system(fmu: Path, steps: int, isolation: str, fmu2: Path | None = None)
                         host_per_instance=own))
 
 
-def ssp_system(path: Path, stop: float, isolation: str) -> System:
-    """The system of an SSP archive, run to `stop` with every FMU isolated or none."""
-    from harness.ssp.read import read_ssp
-
-    study = read_ssp(path)
+def ssp_system(study, stop: float, isolation: str) -> System:
+    """The system of a read SSP archive (`harness.ssp.read.read_ssp`), run to `stop` with every
+    FMU isolated or none."""
     o = study.system.options
     return replace(study.system, options=replace(o, stop=stop, output_interval=None,
                                                  isolation=isolation))
@@ -330,8 +328,14 @@ def main() -> None:
                     lambda mode: loop_system(fmu, steps, mode, crane), args.repeat,
                     "(issue 26): isolated within 3x of in-process", each=True)
     if args.ssp is not None:
-        compare(f"{args.ssp.name}, {args.ssp_stop:g} s, median of {args.repeat}",
-                lambda mode: ssp_system(args.ssp, args.ssp_stop, mode), args.repeat)
+        from harness.ssp.read import read_ssp
+
+        study = read_ssp(args.ssp)          # unpacked once, removed after its runs
+        try:
+            compare(f"{args.ssp.name}, {args.ssp_stop:g} s, median of {args.repeat}",
+                    lambda mode: ssp_system(study, args.ssp_stop, mode), args.repeat)
+        finally:
+            study.close()
     if not args.no_case_a:
         steps = min(args.steps, 4000)
         compare(f"Case A, vsc1 isolated or not (linear extrapolation), {steps} steps, "

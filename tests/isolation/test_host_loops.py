@@ -78,20 +78,16 @@ def test_the_members_of_a_loop_share_a_host_whatever_their_binaries(acme, acme_h
     assert not np.array_equal(rows_same, rows_in)
 
 
-def test_a_loop_of_two_binaries_with_a_host_each_is_iterated_call_by_call(acme, acme_heavy):
-    hosted, rows_iso, per_point = _run(acme, "each", fmu2=acme_heavy)
+@pytest.mark.parametrize("mode, second", [
+    ("each", "acme_heavy"),   # two binaries, host_per_instance: a host each
+    ("process", "acme_once"),  # canBeInstantiatedOnlyOncePerProcess: never placed with another
+], ids=["a-host-each", "once-per-process-member"])
+def test_a_loop_over_two_hosts_is_iterated_call_by_call(acme, mode, second, request):
+    # the loop spans two hosts: the executor iterates it call by call, with the same values
+    fmu2 = request.getfixturevalue(second)
+    hosted, rows_iso, per_point = _run(acme, mode, fmu2=fmu2)
     assert not any(n.startswith("loops:") for n in hosted.notes)
-    _, rows_in, _ = _run(acme, "none", fmu2=acme_heavy)
-    np.testing.assert_array_equal(rows_iso, rows_in)
-    assert per_point > 1.5
-
-
-def test_a_once_per_process_member_keeps_its_own_host(acme, acme_once):
-    # acme_once declares canBeInstantiatedOnlyOncePerProcess: never placed with another
-    # instance, so the loop spans two hosts and is iterated call by call, with the same values
-    hosted, rows_iso, per_point = _run(acme, "process", fmu2=acme_once)
-    assert not any(n.startswith("loops:") for n in hosted.notes)
-    _, rows_in, _ = _run(acme, "none", fmu2=acme_once)
+    _, rows_in, _ = _run(acme, "none", fmu2=fmu2)
     np.testing.assert_array_equal(rows_iso, rows_in)
     assert per_point > 1.5
 

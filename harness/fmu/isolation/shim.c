@@ -314,10 +314,10 @@ static void adapt(Host *h, double now) {
     } else if (k == ADAPT_MEASURE) {
         h->adapt_block[1][HALF - 1] = now - h->adapt_t0;
         /* medians: a block with a pause of the master's (Python between spans, a row chunk
-         * written) says nothing about the waits */
-        /* sleeping only when clearly faster: when both are alike (the host process not yet
-         * settled on a core of its own, the machine busy meanwhile) a wrong choice of
-         * sleeping costs two wake-ups a message, of spinning at most the spin limit */
+         * written) says nothing about the waits; sleeping only when clearly faster: when both
+         * are alike (the host not yet settled on a core of its own, the machine busy
+         * meanwhile) a wrong choice of sleeping costs two wake-ups a message, of spinning at
+         * most the spin limit */
         gsi_store(&h->H->no_spin,
                   median(h->adapt_block[1], HALF) < SLEEP_WINS * median(h->adapt_block[0], HALF));
         h->spins += h->H->no_spin == 0;
@@ -1326,7 +1326,7 @@ static fmi2Status do_step(Inst *I, double t, double h, int noSetPrior) {
         /* both sides' waits so far were initialization's, apart by the master's Python:
          * the estimates start afresh for the run's, and so does the spin decision (adapt) */
         I->host->stepping = 1;
-        I->host->spin.est = I->host->spin.max / 2;
+        gsi_spin_init(&I->host->spin, I->host->spin.max);
         gsi_store(&I->host->H->spin_epoch, gsi_load(&I->host->H->spin_epoch) + 1);
     }
     invalidate_all(I);
