@@ -225,3 +225,54 @@ def test_a_shared_host_of_two_binaries_that_dies_names_the_instance_and_its_fmu(
     assert "during fmi2GetReal of acme2" in err
     assert "all 2 instances served by that process are lost with it" in err
     assert summary(tmp_path / "out")["rows"] >= 400
+
+
+def test_a_second_binary_that_cannot_be_loaded_in_a_shared_host_is_named(tmp_path, capsys, acme):
+    # the loop's members share a host; the second binary is loaded there when its instance is
+    # instantiated, and its failure names that FMU, not the host's first
+    sys.path.insert(0, str(ROOT / "tests" / "scenario"))
+    from fakefmu import fake_fmu
+
+    broken = fake_fmu(tmp_path / "broken.fmu", [("u", "input"), ("y", "output")])  # y(u): a loop
+    path = tmp_path / "loop.toml"
+    path.write_text(f"""[[components]]
+name = "acme1"
+fmu = "{acme}"
+
+[[components]]
+name = "other"
+fmu = "{broken}"
+
+[[connections]]
+from = "acme1.z"
+to = "other.u"
+
+[[connections]]
+from = "other.y"
+to = "acme1.u"
+gain = 0.3
+
+[simulation]
+stop = 0.1
+step = 1e-3
+algebraic_loops = "iterate"
+initialization = "none"
+""")
+    from harness.master.hosting import loop_host_groups
+    from harness.master.system import Component, Connection, Options, System
+
+    system = System((Component("acme1", acme, {}), Component("other", broken, {})),
+                    (Connection("acme1.z", "other.u"), Connection("other.y", "acme1.u", gain=0.3)),
+                    options=Options(stop=0.1, step=1e-3, algebraic_loops="iterate",
+                                    initialization="none"))
+    master = Master(system)
+    try:
+        groups = loop_host_groups(master._units, master.loops, master.options)
+    finally:
+        master.close()
+    assert groups["acme1"] == groups["other"]           # one host for both binaries
+    status, err = run(capsys, path, tmp_path / "out")
+    assert status == 2, err
+    assert f"other ({broken}, GUID " in err
+    assert "fmi2Instantiate returned fmi2Error: [Error/isolation] broken.fmu: cannot load its " \
+        "linux64 binary:" in err

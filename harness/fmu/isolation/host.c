@@ -50,14 +50,13 @@ typedef struct {
     Ser_t SerializeFMUstate; DeSer_t DeSerializeFMUstate;
 } Fmi;
 
-#define GSI_BINARIES 64              /* binaries one host process loads */
-typedef struct {
+typedef struct Binary {
+    struct Binary *next;
     char path[4096];
     char error[1024];                /* why it could not be loaded ("": it was) */
     Fmi f;
 } Binary;
-static Binary binaries[GSI_BINARIES];
-static int nbinaries;
+static Binary *binaries;             /* every binary this host has loaded (or failed to) */
 static const Fmi *FN[GSI_SLOTS];     /* per slot: its instance's binary */
 #define FMI(i) (*FN[i])
 
@@ -99,24 +98,25 @@ static void logger(void *env, const char *instance, fmi2Status status, const cha
             snprintf(b->error, sizeof b->error, "%s: the binary does not export fmi2%s", label, name); \
     } while (0)
 
-/* The binary at `path` (loaded on first use; `label` names its FMU in messages): its index, or
- * -1 when the host holds too many. Whether it loaded is in its `error`. */
-static int load(const char *path, const char *label) {
-    for (int k = 0; k < nbinaries; k++)
-        if (strcmp(binaries[k].path, path) == 0) return k;
-    if (nbinaries == GSI_BINARIES) return -1;
-    int k = nbinaries++;
-    Binary *b = &binaries[k];
+/* The binary at `path` (loaded on first use; `label` names its FMU in messages); whether it
+ * loaded is in its `error`. NULL: no memory for it. */
+static Binary *load(const char *path, const char *label) {
+    for (Binary *b = binaries; b; b = b->next)
+        if (strcmp(b->path, path) == 0) return b;
+    Binary *b = calloc(1, sizeof *b);
+    if (!b) return NULL;
+    b->next = binaries;
+    binaries = b;
     snprintf(b->path, sizeof b->path, "%s", path);
     if (preload_error[0]) {
         snprintf(b->error, sizeof b->error, "%s", preload_error);
-        return k;
+        return b;
     }
     void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!lib) {
         snprintf(b->error, sizeof b->error, "%s: cannot load its linux64 binary: %s", label,
                  dlerror());
-        return k;
+        return b;
     }
     SYM("Instantiate", Instantiate, 1); SYM("FreeInstance", FreeInstance, 1);
     SYM("SetDebugLogging", SetDebugLogging, 1); SYM("SetupExperiment", SetupExperiment, 1);
@@ -133,7 +133,7 @@ static int load(const char *path, const char *label) {
     SYM("GetFMUstate", GetFMUstate, 0); SYM("SetFMUstate", SetFMUstate, 0);
     SYM("FreeFMUstate", FreeFMUstate, 0); SYM("SerializedFMUstateSize", SerializedFMUstateSize, 0);
     SYM("SerializeFMUstate", SerializeFMUstate, 0); SYM("DeSerializeFMUstate", DeSerializeFMUstate, 0);
-    return k;
+    return b;
 }
 
 /* FMU states: the host's pointers travel as opaque numbers; a serialized state in str[] */
@@ -487,16 +487,12 @@ static fmi2Status serve_op(uint32_t i) {
         /* name, GUID, resource location, then the instance's binary and its FMU's label */
         const char *name = S->str, *guid = name + strlen(name) + 1, *res = guid + strlen(guid) + 1;
         const char *binary = res + strlen(res) + 1, *label = binary + strlen(binary) + 1;
-        int k = load(binary, label);
-        if (k < 0) {
-            append_log(S, 3, "isolation", "the isolated process holds too many binaries");
+        Binary *b = load(binary, label);
+        if (!b || b->error[0]) {
+            append_log(S, 3, "isolation", b ? b->error : "out of memory");
             return 3;
         }
-        if (binaries[k].error[0]) {
-            append_log(S, 3, "isolation", binaries[k].error);
-            return 3;
-        }
-        FN[i] = &binaries[k].f;
+        FN[i] = &b->f;
         CB[i].logger = logger;
         CB[i].allocateMemory = calloc;
         CB[i].freeMemory = free;
